@@ -39,3 +39,7 @@ class PerceptionError(CellError):
 
 class SceneError(CellError):
     """The simulated world could not be built as asked (e.g. clutter does not fit)."""
+
+
+class PlanningError(CellError):
+    """No safe motion could be planned (IK failed, path blocked, bad planner input)."""

@@ -1,0 +1,289 @@
+"""The cell's configuration schema (pydantic v2; unknown keys are errors).
+
+Units are SI throughout: metres, radians, seconds, newtons, hertz. Poses are
+given as ``{xyz: [m, m, m], rpy: [rad, rad, rad]}`` and turned into ``T_a_b``
+matrices by :meth:`Pose.matrix`.
+"""
+
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from core.transforms import from_xyz_rpy
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+class Section(BaseModel):
+    """Base of every section: unknown keys are refused, values are validated on assignment."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class Pose(Section):
+    """A rigid pose: position (m) and roll-pitch-yaw about fixed x, y, z (rad)."""
+
+    xyz: Vec3 = [0.0, 0.0, 0.0]
+    rpy: Vec3 = [0.0, 0.0, 0.0]
+
+    def matrix(self) -> np.ndarray:
+        return from_xyz_rpy(self.xyz, self.rpy)
+
+
+class Box(Section):
+    """An axis-aligned box in the world frame (m), e.g. a robot's allowed workspace."""
+
+    min: Vec3
+    max: Vec3
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for axis, lo, hi in zip("xyz", self.min, self.max):
+            if lo >= hi:
+                raise ValueError(f"min.{axis}={lo} must be below max.{axis}={hi}")
+        return self
+
+    def contains(self, p) -> bool:
+        p = np.asarray(p, float)
+        return bool(np.all(p >= self.min) and np.all(p <= self.max))
+
+
+class Table(Section):
+    """The table top; the world frame sits at its centre, z up, on its surface."""
+
+    size_xy: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)] = [1.2, 0.8]
+    thickness: PositiveFloat = 0.04
+
+
+class CellGeometry(Section):
+    """Where the robots stand in the world (table) frame."""
+
+    table: Table = Table()
+    T_world_ur5_base: Pose
+    T_world_panda_base: Pose
+
+
+class JointLimits(Section):
+    """Per-joint limits: position (rad), velocity (rad/s), acceleration (rad/s^2), jerk (rad/s^3)."""
+
+    q_min: list[float]
+    q_max: list[float]
+    dq_max: list[PositiveFloat]
+    ddq_max: list[PositiveFloat]
+    dddq_max: list[PositiveFloat]
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        n = len(self.q_min)
+        for name in ("q_max", "dq_max", "ddq_max", "dddq_max"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"{name} has {len(getattr(self, name))} entries, q_min has {n}")
+        for i, (lo, hi) in enumerate(zip(self.q_min, self.q_max)):
+            if lo >= hi:
+                raise ValueError(f"joint {i}: q_min={lo} must be below q_max={hi}")
+        return self
+
+
+class UR5Config(Section):
+    """The toucher: a UR5 reached through RTDE."""
+
+    host: str = "192.168.1.10"
+    rtde_frequency_hz: PositiveFloat = 500.0
+    connect_timeout_s: PositiveFloat = 5.0
+    joint_limits: JointLimits
+    workspace: Box
+    max_tcp_speed_m_s: PositiveFloat = 0.25
+    max_contact_force_n: PositiveFloat = 15.0
+    T_tool0_gripper: Pose = Pose(xyz=[0.0, 0.0, 0.0])
+
+
+class PandaConfig(Section):
+    """The viewer: a Franka Panda behind a Zenoh bridge."""
+
+    robot_ip: str = "172.16.0.2"
+    bridge_endpoint: str = "tcp/127.0.0.1:7447"
+    key_prefix: str = "cell/panda"
+    state_rate_hz: Annotated[float, Field(ge=100)] = 200.0
+    command_timeout_s: PositiveFloat = 10.0
+    joint_limits: JointLimits
+    workspace: Box
+    T_flange_camera: Pose
+
+
+class FingerGeometry(Section):
+    """One finger's body as a box in its own frame (m).
+
+    Finger frame: origin at the centre of the inner (gripping) face, +z along the
+    finger towards the tip, +y out of the inner face towards the other finger,
+    +x completing a right-handed frame.
+    """
+
+    length: PositiveFloat = 0.075
+    width: PositiveFloat = 0.032
+    thickness: PositiveFloat = 0.014
+
+
+class GripperConfig(Section):
+    """Robotiq 2F-140 over Modbus RTU; fingers modelled as parallel jaws."""
+
+    port: str = "/dev/ttyUSB0"
+    serial_number: str = ""
+    baudrate: int = 115200
+    slave_id: Annotated[int, Field(ge=1, le=247)] = 9
+    stroke_m: PositiveFloat = 0.140
+    max_speed_m_s: PositiveFloat = 0.25
+    max_force_n: PositiveFloat = 125.0
+    activation_timeout_s: PositiveFloat = 5.0
+    finger: FingerGeometry = FingerGeometry()
+    finger_root_z_m: PositiveFloat = 0.17
+
+
+class PadLayout(Section):
+    """A rectangular taxel grid on one face of a finger.
+
+    ``face`` is where the pad sits: ``inner`` (gripping face, normal +y),
+    ``outer`` (back face, normal -y) or ``tip`` (end face, normal +z).
+    ``rows`` run along the finger's length (z; along x on the tip), ``cols``
+    across its width (x; across the thickness on the tip).
+    """
+
+    name: str
+    face: Literal["inner", "outer", "tip"]
+    rows: Annotated[int, Field(ge=1)]
+    cols: Annotated[int, Field(ge=1)]
+    pitch_m: PositiveFloat
+    centre_offset_m: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
+
+
+class TactileSensorConfig(Section):
+    """One tactile array on one finger; contact at normalised force >= tau_f."""
+
+    name: str
+    kind: Literal["xela", "contactile"]
+    transport: Literal["can", "websocket", "serial", "sim"]
+    port: str = ""
+    serial_number: str = ""
+    finger: Literal["left", "right"]
+    pads: Annotated[list[PadLayout], Field(min_length=1)]
+    tau_f: Annotated[float, Field(gt=1.0)] = 1.1
+    force_ref_n: PositiveFloat = 1.0
+    baseline_samples: Annotated[int, Field(ge=1)] = 100
+    rate_hz: PositiveFloat = 100.0
+
+    @model_validator(mode="after")
+    def _transport_fits_kind(self):
+        allowed = {"xela": {"can", "websocket", "sim"}, "contactile": {"serial", "sim"}}
+        if self.transport not in allowed[self.kind]:
+            raise ValueError(
+                f"transport {self.transport!r} is not available for {self.kind}; "
+                f"use one of {sorted(allowed[self.kind])}"
+            )
+        return self
+
+
+class Intrinsics(Section):
+    """Pinhole intrinsics of the depth-aligned colour image (pixels)."""
+
+    width: Annotated[int, Field(gt=0)]
+    height: Annotated[int, Field(gt=0)]
+    fx: PositiveFloat
+    fy: PositiveFloat
+    cx: float
+    cy: float
+    distortion: list[float] = []
+
+    @model_validator(mode="after")
+    def _centre_inside(self):
+        if not (0 <= self.cx < self.width and 0 <= self.cy < self.height):
+            raise ValueError(f"principal point ({self.cx}, {self.cy}) lies outside the {self.width}x{self.height} image")
+        return self
+
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
+
+
+class CameraConfig(Section):
+    """The viewer's RGB-D camera; raw depth / depth_scale = metres."""
+
+    kind: Literal["azure_kinect", "realsense", "sim", "replay"]
+    serial_number: str = ""
+    intrinsics: Intrinsics
+    depth_scale: PositiveFloat = 1000.0
+    depth_min_m: PositiveFloat = 0.25
+    depth_max_m: PositiveFloat = 2.88
+    fps: PositiveFloat = 30.0
+    frame_timeout_s: PositiveFloat = 1.0
+
+    @model_validator(mode="after")
+    def _range(self):
+        if self.depth_min_m >= self.depth_max_m:
+            raise ValueError(f"depth_min_m={self.depth_min_m} must be below depth_max_m={self.depth_max_m}")
+        return self
+
+
+class DepthNoise(Section):
+    """Depth noise of the simulated camera: sigma(z) = sigma_0 + k * z^2 (m)."""
+
+    sigma_0_m: Annotated[float, Field(ge=0)] = 0.0012
+    k_per_m: Annotated[float, Field(ge=0)] = 0.0015
+    max_incidence_rad: PositiveFloat = 1.40
+    specular_dropout_patches: Annotated[int, Field(ge=0)] = 6
+
+
+class SimulationConfig(Section):
+    """The simulated world: scene generation, sensor noise and time step."""
+
+    seed: int = 0
+    target_category: Literal["any", "bottle", "cup", "mug", "wine_glass", "spray_bottle", "detergent_bottle"] = "any"
+    clutter_count: Annotated[int, Field(ge=0, le=40)] = 8
+    resting_on_target: Annotated[int, Field(ge=0, le=2)] = 1
+    leaning_on_target: Annotated[int, Field(ge=0, le=3)] = 1
+    placement_region: Box = Box(min=[-0.25, -0.25, 0.0], max=[0.25, 0.25, 0.5])
+    material_weights: dict[Literal["opaque", "transparent", "specular"], Annotated[float, Field(ge=0)]] = {
+        "opaque": 0.6, "transparent": 0.2, "specular": 0.2,
+    }
+    depth_noise: DepthNoise = DepthNoise()
+    taxel_noise_n: Annotated[float, Field(ge=0)] = 0.01
+    taxel_stiffness_n_per_m: PositiveFloat = 2000.0
+    dt_s: PositiveFloat = 0.002
+
+
+class CellConfig(Section):
+    """The whole cell."""
+
+    name: str = "cell"
+    geometry: CellGeometry
+    ur5: UR5Config
+    panda: PandaConfig
+    gripper: GripperConfig
+    tactile: Annotated[list[TactileSensorConfig], Field(min_length=1)]
+    camera: CameraConfig
+    simulation: SimulationConfig = SimulationConfig()
+
+    @model_validator(mode="after")
+    def _pads_fit_fingers(self):
+        finger = self.gripper.finger
+        for i, sensor in enumerate(self.tactile):
+            for j, pad in enumerate(sensor.pads):
+                along, across = pad_face_extent(pad.face, finger)
+                need_along, need_across = pad.rows * pad.pitch_m, pad.cols * pad.pitch_m
+                if need_along > along + 1e-9 or need_across > across + 1e-9:
+                    raise ValueError(
+                        f"tactile.{i}.pads.{j} ({sensor.name}/{pad.name}): a {pad.rows}x{pad.cols} grid at "
+                        f"pitch {pad.pitch_m} m needs {need_along:.4f} x {need_across:.4f} m but the "
+                        f"{pad.face} face is {along:.4f} x {across:.4f} m; reduce rows/cols/pitch or enlarge "
+                        f"gripper.finger"
+                    )
+        names = [s.name for s in self.tactile]
+        if len(set(names)) != len(names):
+            raise ValueError(f"tactile sensor names must be unique, got {names}")
+        return self
+
+
+def pad_face_extent(face: str, finger: FingerGeometry) -> tuple[float, float]:
+    """Usable (along rows, along cols) size of a finger face (m)."""
+    if face == "tip":
+        return finger.width, finger.thickness
+    return finger.length, finger.width

@@ -1,0 +1,99 @@
+"""The ``cell`` command: one entry point for operators, technicians and CI.
+
+Library code raises ``CellError``s; only this module turns them into messages
+and exit codes (1 for a cell error, 2 for a usage error).
+"""
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from pathlib import Path
+
+from core.errors import CellError
+
+
+def _cmd_config_validate(args) -> int:
+    from config.loader import load_config
+
+    load_config(args.file)
+    print("ok")
+    return 0
+
+
+def _cmd_sim_snapshot(args) -> int:
+    from controller.snapshot import run_snapshot
+
+    report = run_snapshot(config_path=args.config, seed=args.seed, out_dir=Path(args.out))
+    print(report.summary())
+    return 0
+
+
+def _cmd_run(args) -> int:
+    if not args.sim:
+        raise CellError(
+            "the real cell cannot run a cycle yet: its device drivers (tactile, gripper, arms, camera) "
+            "are not built; run `cell run --sim` for the simulated cell"
+        )
+    return _cmd_sim_snapshot(args)
+
+
+def bench_names() -> list[str]:
+    import bench
+
+    return sorted(m.name for m in pkgutil.iter_modules(bench.__path__) if not m.name.startswith("_"))
+
+
+def _cmd_bench(args) -> int:
+    names = bench_names()
+    if args.name not in names:
+        print(f"unknown benchmark {args.name!r}; available: {', '.join(names) or 'none'}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"bench.{args.name}")
+    return int(module.main(args.args) or 0)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cell", description="Visuo-tactile cell supervisor")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    cfg = sub.add_parser("config", help="configuration files").add_subparsers(dest="config_command", required=True)
+    validate = cfg.add_parser("validate", help="check a config file; prints 'ok' or every error")
+    validate.add_argument("file")
+    validate.set_defaults(func=_cmd_config_validate)
+
+    for name, helptext, func in (
+        ("run", "run one job on the cell (--sim: the simulated cell)", _cmd_run),
+    ):
+        p = sub.add_parser(name, help=helptext)
+        p.add_argument("--sim", action="store_true", help="use the simulated cell (config/sim.yaml)")
+        p.add_argument("--config", default=None, help="config file (default: the shipped sim.yaml)")
+        p.add_argument("--seed", type=int, default=None, help="scene seed (default: simulation.seed)")
+        p.add_argument("--out", default="runs/latest", help="run directory to write")
+        p.set_defaults(func=func)
+
+    sim = sub.add_parser("sim", help="the simulated cell").add_subparsers(dest="sim_command", required=True)
+    snap = sim.add_parser("snapshot", help="build a scene, take one view and one touch, write them")
+    snap.add_argument("--seed", type=int, default=None)
+    snap.add_argument("--out", required=True)
+    snap.add_argument("--config", default=None, help="config file (default: the shipped sim.yaml)")
+    snap.set_defaults(func=_cmd_sim_snapshot)
+
+    bench = sub.add_parser("bench", help="run a benchmark and print JSON", add_help=False)
+    bench.add_argument("name")
+    bench.add_argument("args", nargs=argparse.REMAINDER)
+    bench.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except CellError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
