@@ -10,6 +10,7 @@ import pkgutil
 import sys
 from pathlib import Path
 
+from controller import commands
 from core.errors import CellError
 
 
@@ -78,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     snap.add_argument("--out", required=True)
     snap.add_argument("--config", default=None, help="config file (default: the shipped sim.yaml)")
     snap.set_defaults(func=_cmd_sim_snapshot)
+
+    for module in pkgutil.iter_modules(commands.__path__):
+        importlib.import_module(f"controller.commands.{module.name}").register(sub)
 
     bench = sub.add_parser("bench", help="run a benchmark and print JSON", add_help=False)
     bench.add_argument("name")
