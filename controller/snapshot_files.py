@@ -7,6 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import open3d as o3d
+from scipy.spatial import ConvexHull
 
 from core.transforms import apply
 
@@ -70,11 +71,12 @@ def write_topview(snap, path: Path) -> None:
     height, ids, extent = height_map(world, np.array(region.min[:2]) - 0.05, np.array(region.max[:2]) + 0.05)
     colours = np.array([o.colour for o in world.objects])
     image = colours[np.clip(ids, 0, None)] * (0.55 + 0.45 * np.clip(np.nan_to_num(height) / 0.3, 0, 1))[..., None]
-    target_index = world.objects.index(world.target)
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
     ax.imshow(image, origin="lower", extent=extent)
-    ax.contour(np.linspace(extent[0], extent[1], ids.shape[1]), np.linspace(extent[2], extent[3], ids.shape[0]),
-               (ids == target_index).astype(float), levels=[0.5], colors="white", linewidths=2)
+    # The target's footprint outline, even where objects resting on it hide it from above.
+    footprint = np.vstack([p.vertices[:, :2] for p in world.target.world_parts()])
+    hull = footprint[ConvexHull(footprint).vertices]
+    ax.fill(hull[:, 0], hull[:, 1], fill=False, edgecolor="white", linestyle="--", linewidth=2, label="target footprint")
     for obj in world.objects[1:]:
         x, y = obj.T_world_object[:2, 3]
         ax.text(x, y, f"{obj.name}\n{obj.shape.category}\n{obj.material}", fontsize=6, ha="center", color="black",
@@ -90,8 +92,7 @@ def write_topview(snap, path: Path) -> None:
                  f"camera at ({cam[0]:.2f}, {cam[1]:.2f}, {cam[2]:.2f}) m")
     ax.set_xlabel("world x (m)")
     ax.set_ylabel("world y (m)")
-    if snap.contacts:
-        ax.legend(loc="lower right", fontsize=7)
+    ax.legend(loc="lower right", fontsize=7)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -13,7 +13,7 @@ from config.schema import JointLimits
 from core.errors import DeviceTimeout, SafetyStop
 from drivers.interfaces import Arm, Health, JointState, SafetyState, ToolPose
 from planning.kinematics import RobotModel
-from planning.trajectories import plan_joint_trajectory
+from planning.trajectories import MotionLimits, plan_joint_trajectory
 from sim_fakes.clock import SimClock
 
 SERVO_SLACK = 1.05  # streamed steps may exceed dq_max * dt by 5 %: the setpoint grid is discrete
@@ -71,10 +71,10 @@ class SimArm(Arm):
         if not 0 < speed_scale <= 1:
             raise SafetyStop(f"{self.name}: speed_scale={speed_scale} must be in (0, 1]")
         lim = self.limits
-        trajectory = plan_joint_trajectory(
-            self._q, target,
-            np.asarray(lim.dq_max) * speed_scale, np.asarray(lim.ddq_max) * speed_scale, np.asarray(lim.dddq_max),
-        )
+        limits = MotionLimits(np.asarray(lim.dq_max) * speed_scale, np.asarray(lim.ddq_max) * speed_scale,
+                              np.asarray(lim.dddq_max), np.asarray(lim.q_min), np.asarray(lim.q_max),
+                              tuple(self.model.joint_names))
+        trajectory = plan_joint_trajectory(self._q, target, limits)
         if trajectory.duration > timeout_s:
             raise DeviceTimeout(f"{self.name}: the move takes {trajectory.duration:.2f} s, over timeout_s={timeout_s}")
         self.clock.advance(trajectory.duration)

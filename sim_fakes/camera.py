@@ -112,7 +112,8 @@ class SimCamera(RGBDCamera):
         specular = mat == "specular"
         valid &= ~(specular & (np.arccos(np.clip(cos_inc, 0, 1)) < HIGHLIGHT_RAD))
         valid &= ~self._specular_patches(specular)
-        noisy = z + self._rng.normal(0, 1, z.shape) * (nz.sigma_0_m + nz.k_per_m * np.nan_to_num(z) ** 2)
+        z = np.where(np.isfinite(z), z, 0.0)
+        noisy = z + self._rng.normal(0, 1, z.shape) * (nz.sigma_0_m + nz.k_per_m * z ** 2)
         raw = np.where(valid, np.round(noisy * cfg.depth_scale), 0)
         return np.clip(raw, 0, 65535).astype(np.uint16)
 

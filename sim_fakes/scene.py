@@ -1,8 +1,8 @@
 """Seeded generator of dense clutter around one target object.
 
 The target stands upright near the middle of the placement region. Around it:
-``resting_on_target`` flat objects lying on its top, ``leaning_on_target``
-slabs standing on the table and tilted until they touch it, then
+``leaning_on_target`` slabs standing on the table and tilted until they
+touch it, ``resting_on_target`` flat objects lying on its top, then
 ``clutter_count`` boxes, cans and distractor objects packed close by. Nothing
 interpenetrates: every placement is checked against the objects already placed
 by signed distance on sampled surface points.
@@ -20,7 +20,8 @@ CLEARANCE_M = 0.002  # gap kept between placed objects, so contact means the fin
 PLACEMENT_TRIES = 300
 SURFACE_SAMPLES = 400  # per object, for the non-penetration check
 DISTRACTOR_FRACTION = 0.3  # share of clutter drawn from the object categories, as a real shelf mixes both
-CLUTTER_SPREAD_M = 0.11  # std-dev of clutter positions around the target: dense, not uniform
+CLUTTER_SPREAD_M = 0.08  # initial std-dev of clutter positions around the target: dense, not uniform
+REDRAW_EVERY = 60  # failed tries before a clutter object is redrawn and the spread widened
 
 
 def _rot_z(yaw: float) -> np.ndarray:
@@ -40,7 +41,7 @@ class SceneBuilder:
     def __init__(self, sim: SimulationConfig, table: Table, rng: np.random.Generator):
         self.sim, self.table, self.rng = sim, table, rng
         self.objects: list[SimObject] = [table_object(table.size_xy, table.thickness)]
-        self._samples: dict[str, np.ndarray] = {}
+        self._samples: dict[int, tuple[ShapeInstance, np.ndarray]] = {}
 
     def material(self) -> str:
         weights = np.array([self.sim.material_weights.get(m, 0.0) for m in MATERIALS])
@@ -51,14 +52,17 @@ class SceneBuilder:
     def colour(self) -> np.ndarray:
         return self.rng.uniform(0.15, 0.95, 3)
 
-    def _surface(self, name: str, shape: ShapeInstance) -> np.ndarray:
-        if name not in self._samples:
-            self._samples[name], _ = sample_surface(shape.parts, SURFACE_SAMPLES, np.random.default_rng(len(self._samples)))
-        return self._samples[name]
+    def _surface(self, shape: ShapeInstance) -> np.ndarray:
+        """Surface samples of a shape (object frame), drawn once per shape."""
+        key = id(shape)
+        if key not in self._samples:
+            rng = np.random.default_rng(len(self._samples))
+            self._samples[key] = (shape, sample_surface(shape.parts, SURFACE_SAMPLES, rng)[0])
+        return self._samples[key][1]
 
     def fits(self, name: str, shape: ShapeInstance, T: np.ndarray, ignore: tuple[str, ...] = ()) -> bool:
         """True when the posed shape stays inside the region and clear of every other object."""
-        pts = apply(T, self._surface(name, shape))
+        pts = apply(T, self._surface(shape))
         region = self.sim.placement_region
         if np.any(pts[:, :2] < region.min[:2]) or np.any(pts[:, :2] > region.max[:2]):
             return False
@@ -71,7 +75,7 @@ class SceneBuilder:
             # Both directions: a small object can sit wholly inside a large one's bounds.
             if obj.signed_distance(pts).min() < CLEARANCE_M:
                 return False
-            theirs = apply(obj.T_world_object, self._surface(obj.name, obj.shape))
+            theirs = apply(obj.T_world_object, self._surface(obj.shape))
             if probe.signed_distance(theirs).min() < CLEARANCE_M:
                 return False
         return True
@@ -99,12 +103,18 @@ class SceneBuilder:
         return self.add("target", "target", shape, T)
 
     def place_resting(self, target: SimObject, k: int) -> None:
-        """A flat object lying on the target's top, centred near its axis."""
-        shape = make_shape("flat_box", self.rng)
-        top = target.world_bounds()[1][2]
-        for _ in range(PLACEMENT_TRIES):
+        """A flat object (a lid, a card) lying on the target's top, centred near its axis."""
+        lo, hi = target.world_bounds()
+        span = max(hi[0] - lo[0], hi[1] - lo[1])
+        # Lids about as wide as the target: a wider one would overhang into the leaning slabs.
+        for attempt in range(PLACEMENT_TRIES):
+            if attempt % REDRAW_EVERY == 0:  # each redraw is smaller, to clear what leans on the target
+                shrink = 1.0 - 0.15 * attempt / REDRAW_EVERY
+                shape = make_shape("flat_box", self.rng, size_x=span * shrink * self.rng.uniform(0.8, 1.2),
+                                   size_y=span * shrink * self.rng.uniform(0.6, 1.0),
+                                   thickness=self.rng.uniform(0.004, 0.012))
             xy = target.T_world_object[:2, 3] + self.rng.normal(0, 0.008, 2)
-            T = make_T(_rot_z(self.rng.uniform(-np.pi, np.pi)), [xy[0], xy[1], top + CLEARANCE_M / 2])
+            T = make_T(_rot_z(self.rng.uniform(-np.pi, np.pi)), [xy[0], xy[1], hi[2] + CLEARANCE_M / 2])
             if self.fits(f"resting_{k}", shape, T, ignore=("target",)):
                 self.add(f"resting_{k}", "clutter", shape, T, "resting_on:target")
                 return
@@ -134,14 +144,14 @@ class SceneBuilder:
         """Bisect the tilt angle to the first contact with the target; None if it never touches."""
         # Standing slab: its long side (x of the flat box) goes up, its thickness faces the target.
         up_R = np.column_stack([[0, 0, 1.0], np.cross([0, 0, 1.0], outward), -outward])
-        pivot = centre + outward * (distance + thickness)
+        pivot = centre + outward * distance  # the inner bottom edge: the one that stays on the table
         pivot[2] = 0.0
         tilt_axis = np.cross(outward, [0, 0, 1.0])
         lo, _ = shape.bounds()
 
         def pose(angle):
-            R = _rot_axis(tilt_axis, -angle) @ up_R
-            # The slab's outer bottom edge is the pivot: its local (lo.x, ., lo.z) corner line.
+            R = _rot_axis(tilt_axis, angle) @ up_R  # positive: top towards the target
+            # The pivot is the slab's inner bottom edge: local (lo.x, ., lo.z + thickness).
             return make_T(R, pivot - R @ np.array([lo[0], 0.0, lo[2] + thickness]))
 
         pts, _ = sample_surface(shape.parts, SURFACE_SAMPLES, np.random.default_rng(0))
@@ -157,19 +167,26 @@ class SceneBuilder:
     # --- clutter ----------------------------------------------------------------------
 
     def place_clutter(self, target: SimObject, k: int) -> None:
-        kinds = CATEGORIES if self.rng.random() < DISTRACTOR_FRACTION else CLUTTER_KINDS
-        shape = make_shape(str(self.rng.choice(kinds)), self.rng)
+        """A box, can or distractor close to the target; redrawn when it will not fit.
+
+        The spread grows with every failed try, so the packing stays dense but
+        always has room to fall back on.
+        """
         centre = target.T_world_object[:2, 3]
-        for _ in range(PLACEMENT_TRIES):
-            xy = centre + self.rng.normal(0, CLUTTER_SPREAD_M, 2)
+        shape = None
+        for attempt in range(PLACEMENT_TRIES):
+            if attempt % REDRAW_EVERY == 0:
+                kinds = CATEGORIES if self.rng.random() < DISTRACTOR_FRACTION else CLUTTER_KINDS
+                shape = make_shape(str(self.rng.choice(kinds)), self.rng)
+            spread = CLUTTER_SPREAD_M * (1.0 + attempt / REDRAW_EVERY)
+            xy = centre + self.rng.normal(0, spread, 2)
             T = make_T(_rot_z(self.rng.uniform(-np.pi, np.pi)), [xy[0], xy[1], 0.0])
             if self.fits(f"clutter_{k}", shape, T):
                 self.add(f"clutter_{k}", "clutter", shape, T)
                 return
         raise SceneError(
-            f"could not place clutter object {k + 1} of {self.sim.clutter_count} ({shape.category}) without "
-            f"touching the others after {PLACEMENT_TRIES} tries; reduce simulation.clutter_count or enlarge "
-            f"simulation.placement_region"
+            f"could not place clutter object {k + 1} of {self.sim.clutter_count} without touching the others "
+            f"after {PLACEMENT_TRIES} tries; reduce simulation.clutter_count or enlarge simulation.placement_region"
         )
 
 
@@ -180,10 +197,10 @@ def generate_scene(sim: SimulationConfig, table: Table, seed: int | None = None)
         raise SceneError(f"seed={seed}: seeds must be >= 0")
     builder = SceneBuilder(sim, table, np.random.default_rng(seed))
     target = builder.place_target()
-    for k in range(sim.resting_on_target):
-        builder.place_resting(target, k)
     for k in range(sim.leaning_on_target):
         builder.place_leaning(target, k)
+    for k in range(sim.resting_on_target):
+        builder.place_resting(target, k)
     for k in range(sim.clutter_count):
         builder.place_clutter(target, k)
     return World(builder.objects, seed)

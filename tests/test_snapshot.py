@@ -1,0 +1,98 @@
+"""`cell sim snapshot` end to end on the simulated cell."""
+
+import json
+
+import cv2
+import numpy as np
+import open3d as o3d
+import pytest
+
+from controller.cli import main
+from sim_fakes.scene import generate_scene
+from sim_fakes.world import World
+
+FILES = ("colour.png", "depth.png", "cloud.ply", "contacts.ply", "scene.json", "topview.png", "instance_mask.png")
+
+
+@pytest.fixture(scope="module")
+def snapshot_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("snap") / "seed5"
+    assert main(["sim", "snapshot", "--seed", "5", "--out", str(out)]) == 0
+    return out
+
+
+def test_writes_every_file(snapshot_dir):
+    for name in FILES:
+        assert (snapshot_dir / name).stat().st_size > 0, name
+    assert not snapshot_dir.with_name("seed5.partial").exists()
+
+
+def test_images_match_the_camera(snapshot_dir, sim_config):
+    intr = sim_config.camera.intrinsics
+    colour = cv2.imread(str(snapshot_dir / "colour.png"))
+    depth = cv2.imread(str(snapshot_dir / "depth.png"), cv2.IMREAD_UNCHANGED)
+    assert colour.shape == (intr.height, intr.width, 3)
+    assert depth.dtype == np.uint16 and depth.shape == (intr.height, intr.width)
+    assert (depth > 0).mean() > 0.3
+
+
+def _world_from(sim_config, scene) -> World:
+    world = generate_scene(sim_config.simulation, sim_config.geometry.table, seed=scene["seed"])
+    for record, obj in zip(scene["objects"], world.objects):
+        np.testing.assert_allclose(obj.T_world_object, record["T_world_object"])
+    return world
+
+
+def test_scene_json_holds_ground_truth(snapshot_dir, sim_config):
+    scene = json.loads((snapshot_dir / "scene.json").read_text())
+    target = [o for o in scene["objects"] if o["role"] == "target"]
+    assert len(target) == 1 and target[0]["category"] in ("bottle", "cup", "mug", "wine_glass",
+                                                            "spray_bottle", "detergent_bottle")
+    assert {"name", "category", "material", "scale", "params", "T_world_object"} <= set(target[0])
+    assert scene["touch"]["contacted"] is True
+    _world_from(sim_config, scene)  # the same seed rebuilds the same poses
+
+
+def test_cloud_is_in_world_frame_on_the_objects(snapshot_dir, sim_config):
+    scene = json.loads((snapshot_dir / "scene.json").read_text())
+    world = _world_from(sim_config, scene)
+    points = np.asarray(o3d.io.read_point_cloud(str(snapshot_dir / "cloud.ply")).points)
+    sample = points[np.random.default_rng(0).choice(len(points), 3000, replace=False)]
+    sdf, _ = world.signed_distance(sample)
+    assert np.median(np.abs(sdf)) < 0.003  # within the depth noise of a surface
+
+
+def test_contacts_lie_on_the_target(snapshot_dir, sim_config):
+    scene = json.loads((snapshot_dir / "scene.json").read_text())
+    world = _world_from(sim_config, scene)
+    contacts = o3d.io.read_point_cloud(str(snapshot_dir / "contacts.ply"))
+    points = np.asarray(contacts.points)
+    assert len(points) >= 3
+    assert np.abs(world.target.signed_distance(points)).max() < 0.003
+    assert len(contacts.normals) == len(points)
+
+
+def test_run_sim_writes_a_run_directory(tmp_path):
+    assert main(["run", "--sim", "--seed", "1", "--out", str(tmp_path / "run")]) == 0
+    assert (tmp_path / "run" / "scene.json").exists()
+
+
+def test_real_run_says_what_is_missing(capsys):
+    assert main(["run"]) == 1
+    assert "--sim" in capsys.readouterr().err
+
+
+def test_unbuildable_scene_says_why(tmp_path, capsys):
+    import yaml
+
+    from config.loader import read_yaml, shipped_path
+
+    data = read_yaml(shipped_path("sim"))
+    data["simulation"]["clutter_count"] = 40
+    data["simulation"]["placement_region"] = {"min": [-0.1, -0.1, 0.0], "max": [0.1, 0.1, 0.5]}
+    cfg = tmp_path / "crowded.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    assert main(["sim", "snapshot", "--config", str(cfg), "--seed", "2", "--out", str(tmp_path / "s")]) == 1
+    err = capsys.readouterr().err
+    assert "seed 2: the scene cannot be built" in err and "simulation." in err  # names the field to change
+    assert not (tmp_path / "s").exists()
