@@ -23,6 +23,11 @@ UR5_HOME = np.array([np.pi / 2, -1.9, 1.9, -1.57, -1.5708, 0.0])
 PANDA_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
 
+def _limits(limits) -> dict:
+    """The config's joint limits for the kinematic model, so IK never picks a refused angle."""
+    return {"q_min": limits.q_min, "q_max": limits.q_max, "dq_max": limits.dq_max}
+
+
 class SimCell:
     """Everything the supervisor drives, simulated; ``world`` holds the ground truth."""
 
@@ -36,9 +41,9 @@ class SimCell:
         self.T_world_panda_base = config.geometry.T_world_panda_base.matrix()
         self.T_tool0_gripper = config.ur5.T_tool0_gripper.matrix()
         self.T_flange_camera = config.panda.T_flange_camera.matrix()
-        self.ur5 = SimArm("ur5", load_ur5(), config.ur5.joint_limits, self.clock, UR5_HOME,
+        self.ur5 = SimArm("ur5", load_ur5(**_limits(config.ur5.joint_limits)), config.ur5.joint_limits, self.clock, UR5_HOME,
                           servo_dt_s=1.0 / config.ur5.rtde_frequency_hz)
-        self.panda = SimArm("panda", load_panda(), config.panda.joint_limits, self.clock, PANDA_HOME)
+        self.panda = SimArm("panda", load_panda(**_limits(config.panda.joint_limits)), config.panda.joint_limits, self.clock, PANDA_HOME)
         self.gripper = SimGripper(config.gripper, self.world, self.T_world_gripper, self.clock)
         self.tactile = [
             SimTactileSensor(s, config.gripper.finger, self.world, self._finger_pose_source(s.finger), self.clock,
