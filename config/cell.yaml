@@ -9,9 +9,9 @@ ur5:
   host: 192.168.1.10
   rtde_frequency_hz: 500
   joint_limits:
-    q_min: [-6.2832, -6.2832, -3.1416, -6.2832, -6.2832, -6.2832]
-    q_max: [6.2832, 6.2832, 3.1416, 6.2832, 6.2832, 6.2832]
-    dq_max: [3.1416, 3.1416, 3.1416, 3.1416, 3.1416, 3.1416]
+    q_min: [-6.2831, -6.2831, -3.1415, -6.2831, -6.2831, -6.2831]
+    q_max: [6.2831, 6.2831, 3.1415, 6.2831, 6.2831, 6.2831]
+    dq_max: [3.1415, 3.1415, 3.1415, 3.1415, 3.1415, 3.1415]
     # UR publishes no acceleration or jerk limits: conservative values, well below what
     # the controller accepts, so that planned motion never trips a protective stop.
     ddq_max: [4.0, 4.0, 4.0, 6.0, 6.0, 6.0]

@@ -138,6 +138,10 @@ class GripperConfig(Section):
     activation_timeout_s: PositiveFloat = 5.0
     finger: FingerGeometry = FingerGeometry()
     finger_root_z_m: PositiveFloat = 0.17
+    # Added for the Modbus driver: how long one request may wait for its reply (s),
+    # and the status poll period while waiting for a move or activation (s).
+    modbus_timeout_s: PositiveFloat = 0.1
+    poll_period_s: PositiveFloat = 0.01
 
 
 class PadLayout(Section):
@@ -171,6 +175,21 @@ class TactileSensorConfig(Section):
     force_ref_n: PositiveFloat = 1.0
     baseline_samples: Annotated[int, Field(ge=1)] = 100
     rate_hz: PositiveFloat = 100.0
+    # Transport details (added with the tactile drivers; defaults fit the seed cell).
+    # XELA raw CAN: python-can interface and channel ("" = use ``port``), CAN bit rate,
+    # the board id of the start frame (std id 0x200|board) and the serial baud rate of
+    # an slcan adapter (FTDI, 3 Mbaud).
+    can_interface: Literal["slcan", "socketcan", "pcan", "virtual"] = "slcan"
+    can_channel: str = ""
+    can_bitrate: Annotated[int, Field(gt=0)] = 1_000_000
+    serial_baudrate: Annotated[int, Field(gt=0)] = 3_000_000
+    xela_board_id: Annotated[int, Field(ge=0, le=0xFF)] = 1
+    # Raw XELA counts per newton along the taxel's (shear x, shear y, normal z) axes;
+    # per-model calibration values, used when no calibrated stream is available.
+    counts_per_n: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)] = [350.0, 350.0, 1000.0]
+    # XELA vendor server (xela_server): WebSocket URL and the sensor's key in its messages.
+    websocket_url: str = "ws://127.0.0.1:5000"
+    server_sensor_key: str = "1"
 
     @model_validator(mode="after")
     def _transport_fits_kind(self):
@@ -215,11 +234,30 @@ class CameraConfig(Section):
     depth_max_m: PositiveFloat = 2.88
     fps: PositiveFloat = 30.0
     frame_timeout_s: PositiveFloat = 1.0
+    # Added with the real camera drivers (docs/cameras.md); the simulated camera ignores them.
+    # device_index picks among several cameras of one kind; depth_mode is the Azure Kinect's;
+    # colour_resolution names the colour stream (480p is RealSense only, 1440p+ Azure only).
+    # align_depth_to_colour: true warps depth into the colour camera, false registers colour
+    # to the depth camera; None takes the kind's default (Azure Kinect false, RealSense true).
+    # use_factory_intrinsics: take intrinsics from the device; its size must match `intrinsics`.
+    device_index: Annotated[int, Field(ge=0)] = 0
+    depth_mode: Literal["nfov_2x2binned", "nfov_unbinned", "wfov_2x2binned", "wfov_unbinned"] = "nfov_unbinned"
+    colour_resolution: Literal["480p", "720p", "1080p", "1440p", "1536p", "2160p", "3072p"] = "720p"
+    align_depth_to_colour: bool | None = None
+    use_factory_intrinsics: bool = True
+    # The camera process (real cameras): its start-up deadline (s) and how often it may be restarted.
+    startup_timeout_s: PositiveFloat = 30.0
+    max_restarts: Annotated[int, Field(ge=0)] = 3
+    # kind replay: a recording directory, an Azure Kinect .mkv or a RealSense .bag.
+    replay_path: str = ""
+    replay_loop: bool = False
 
     @model_validator(mode="after")
     def _range(self):
         if self.depth_min_m >= self.depth_max_m:
             raise ValueError(f"depth_min_m={self.depth_min_m} must be below depth_max_m={self.depth_max_m}")
+        if self.kind == "replay" and not self.replay_path:
+            raise ValueError("kind 'replay' needs replay_path: a recording directory, .mkv or .bag file")
         return self
 
 
