@@ -79,8 +79,11 @@ def write_topview(snap, path: Path) -> None:
     ax.fill(hull[:, 0], hull[:, 1], fill=False, edgecolor="white", linestyle="--", linewidth=2, label="target footprint")
     for obj in world.objects[1:]:
         x, y = obj.T_world_object[:2, 3]
+        if obj.relation.startswith("resting"):  # it lies over the target: keep both labels readable
+            y += 0.035
+        weight = "bold" if obj.role == "target" else "normal"
         ax.text(x, y, f"{obj.name}\n{obj.shape.category}\n{obj.material}", fontsize=6, ha="center", color="black",
-                bbox={"facecolor": "white", "alpha": 0.6, "pad": 1, "edgecolor": "none"})
+                weight=weight, bbox={"facecolor": "white", "alpha": 0.6, "pad": 1, "edgecolor": "none"})
     touch = snap.touch
     start, direction = np.array(touch["approach_start_world"]), np.array(touch["approach_direction_world"])
     ax.annotate("", xy=start[:2] + direction[:2] * 0.03, xytext=start[:2] - direction[:2] * 0.06,
