@@ -97,6 +97,25 @@ class UR5Config(Section):
     max_tcp_speed_m_s: PositiveFloat = 0.25
     max_contact_force_n: PositiveFloat = 15.0
     T_tool0_gripper: Pose = Pose(xyz=[0.0, 0.0, 0.0])
+    # Added with the RTDE driver (drivers/ur5_rtde.py, docs/ur5.md); defaults fit the seed cell.
+    # servoJ lookahead (s, UR range 0.03-0.2: the arm lags the stream by about this) and gain (100-2000).
+    servo_lookahead_s: Annotated[float, Field(ge=0.03, le=0.2)] = 0.05
+    servo_gain: Annotated[float, Field(ge=100, le=2000)] = 500.0
+    # RTDE watchdog while streaming: the controller stops the program when inputs arrive slower.
+    watchdog_min_frequency_hz: PositiveFloat = 10.0
+    # The controller timestamp must advance within this (s), else the link counts as lost.
+    liveness_timeout_s: PositiveFloat = 0.05
+    # reconnect(): attempts and the pause between them (s); how long to wait (s) for ur_rtde's own
+    # threads to give up a stalled link (its reads time out after 2.5 s) before building new interfaces.
+    reconnect_retries: Annotated[int, Field(ge=1)] = 3
+    reconnect_backoff_s: PositiveFloat = 0.25
+    link_release_timeout_s: PositiveFloat = 6.0
+    # Recovery from a protective stop without an explicit operator acknowledgement (recover()).
+    allow_auto_recovery: bool = False
+    recovery_timeout_s: PositiveFloat = 10.0
+    # Joint deceleration of stops (rad/s^2) and the ramp of guarded moves along their line (m/s^2).
+    stop_deceleration_rad_s2: PositiveFloat = 4.0
+    guarded_acceleration_m_s2: PositiveFloat = 0.5
 
 
 class PandaConfig(Section):
@@ -110,6 +129,22 @@ class PandaConfig(Section):
     joint_limits: JointLimits
     workspace: Box
     T_flange_camera: Pose
+    # Added with the Zenoh bridge (docs/panda_bridge.md). connect_timeout_s: how long
+    # connect() waits for the bridge's liveliness token and first state (s);
+    # state_timeout_s: a state older than this means the bridge is unresponsive (s);
+    # link_lease_s: Zenoh link lease, bounds detection of a silently dead link (s);
+    # servo_timeout_s: the bridge brakes when servo setpoints pause longer (s);
+    # max_tcp_speed_m_s: flange speed cap for servo streams and linear moves (m/s).
+    connect_timeout_s: PositiveFloat = 5.0
+    state_timeout_s: PositiveFloat = 0.25
+    link_lease_s: Annotated[float, Field(ge=0.1)] = 1.0
+    servo_timeout_s: PositiveFloat = 0.1
+    max_tcp_speed_m_s: PositiveFloat = 0.5
+    # TLS for tls/host:port endpoints: PEM paths, empty = unused; certificate and key
+    # on both sides enable mutual TLS.
+    tls_root_ca: str = ""
+    tls_certificate: str = ""
+    tls_private_key: str = ""
 
 
 class FingerGeometry(Section):
@@ -230,8 +265,8 @@ class CameraConfig(Section):
     serial_number: str = ""
     intrinsics: Intrinsics
     depth_scale: PositiveFloat = 1000.0
-    depth_min_m: PositiveFloat = 0.25
-    depth_max_m: PositiveFloat = 2.88
+    depth_min_m: PositiveFloat = 0.5
+    depth_max_m: PositiveFloat = 3.86
     fps: PositiveFloat = 30.0
     frame_timeout_s: PositiveFloat = 1.0
     # Added with the real camera drivers (docs/cameras.md); the simulated camera ignores them.

@@ -61,8 +61,9 @@ camera:
   # Azure Kinect NFOV unbinned depth mode, colour registered to depth.
   intrinsics: {width: 640, height: 576, fx: 504.2, fy: 504.4, cx: 321.3, cy: 332.0}
   depth_scale: 1000.0
-  depth_min_m: 0.25
-  depth_max_m: 2.88
+  # NFOV unbinned operating range (Azure Kinect hardware spec).
+  depth_min_m: 0.5
+  depth_max_m: 3.86
   fps: 30
 simulation:
   seed: 0

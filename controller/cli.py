@@ -25,7 +25,9 @@ def _cmd_config_validate(args) -> int:
 def _cmd_sim_snapshot(args) -> int:
     from controller.snapshot import run_snapshot
 
-    report = run_snapshot(config_path=args.config, seed=args.seed, out_dir=Path(args.out))
+    replay = getattr(args, "camera_replay", None)
+    report = run_snapshot(config_path=args.config, seed=args.seed, out_dir=Path(args.out),
+                          camera_replay=Path(replay) if replay else None)
     print(report.summary())
     return 0
 
@@ -71,6 +73,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--config", default=None, help="config file (default: the shipped sim.yaml)")
         p.add_argument("--seed", type=int, default=None, help="scene seed (default: simulation.seed)")
         p.add_argument("--out", default="runs/latest", help="run directory to write")
+        p.add_argument("--camera-replay", default=None, metavar="DIR",
+                       help="take the camera's frames from a recording (cell camera record) instead of the camera")
         p.set_defaults(func=func)
 
     sim = sub.add_parser("sim", help="the simulated cell").add_subparsers(dest="sim_command", required=True)

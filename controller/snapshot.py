@@ -14,6 +14,7 @@ import numpy as np
 from config.loader import load_config, shipped_path
 from controller import snapshot_files
 from controller.touch import guarded_touch
+from drivers.camera_factory import open_camera
 from core.errors import CellError, SceneError
 from core.transforms import apply, invert, look_at, make_T
 from perception.cloud import depth_to_cloud
@@ -182,25 +183,47 @@ def make_touch(cell: SimCell) -> tuple[list[Contacts], dict]:
     return contacts, record
 
 
-def capture_snapshot(cell: SimCell) -> Snapshot:
-    T_world_camera = take_view(cell)
-    frame = cell.camera.capture()
-    intr = cell.camera.intrinsics()
+def _replayed_view(cell: SimCell, camera) -> tuple:
+    """A recorded frame instead of the simulated camera; the pose from its recorded flange pose."""
+    with camera:
+        frame = camera.capture()
+        T_base_flange = getattr(camera, "last_flange_pose", None)
+        intr = camera.intrinsics()
+    if T_base_flange is None:
+        raise CellError("the replayed recording has no flange pose for its first frame, so its cloud cannot be put "
+                        "in the world frame; record with the arm connected (cell camera record --sim)")
+    return cell.T_world_panda_base @ T_base_flange @ cell.T_flange_camera, frame, intr, None
+
+
+def capture_snapshot(cell: SimCell, replay_camera=None) -> Snapshot:
+    """One view (simulated, or replayed from a recording) and one touch."""
+    if replay_camera is None:
+        T_world_camera = take_view(cell)
+        frame, intr = cell.camera.capture(), cell.camera.intrinsics()
+        truth = cell.camera.last_truth
+    else:
+        T_world_camera, frame, intr, truth = _replayed_view(cell, replay_camera)
     pts, cols, _ = depth_to_cloud(frame.depth, intr.K(), frame.depth_scale, depth_min_m=cell.config.camera.depth_min_m,
                                   depth_max_m=cell.config.camera.depth_max_m, colour=frame.colour)
-    snap = Snapshot(cell, T_world_camera, frame, cell.camera.last_truth, apply(T_world_camera, pts), cols)
+    snap = Snapshot(cell, T_world_camera, frame, truth, apply(T_world_camera, pts), cols)
     snap.contacts, snap.touch = make_touch(cell)
     return snap
 
 
-def run_snapshot(config_path: str | None, seed: int | None, out_dir: Path) -> SnapshotReport:
+def run_snapshot(config_path: str | None, seed: int | None, out_dir: Path, camera_replay: Path | None = None) -> SnapshotReport:
+    """Build the simulated cell, take a view and a touch, write them to ``out_dir``.
+
+    With ``camera_replay`` the view comes from a recording (``cell camera record``)
+    instead of the simulated camera; the touch still happens in the simulated world.
+    """
     config = load_config(config_path or shipped_path("sim"))
     try:
         cell = SimCell(config, seed)
     except SceneError as exc:
         raise SceneError(f"seed {seed if seed is not None else config.simulation.seed}: the scene cannot be built: {exc}") from exc
+    replay = open_camera(config.camera, replay_dir=camera_replay) if camera_replay else None
     with cell:
-        snap = capture_snapshot(cell)
+        snap = capture_snapshot(cell, replay)
     out_dir = Path(out_dir)
     tmp = out_dir.with_name(out_dir.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)

@@ -104,7 +104,8 @@ def write_topview(snap, path: Path) -> None:
 def write_all(snap, out: Path) -> None:
     cv2.imwrite(str(out / "colour.png"), cv2.cvtColor(snap.frame.colour, cv2.COLOR_RGB2BGR))
     cv2.imwrite(str(out / "depth.png"), snap.frame.depth)
-    cv2.imwrite(str(out / "instance_mask.png"), snap.truth.instance.astype(np.uint16))
+    if snap.truth is not None:  # replayed frames carry no ground-truth masks
+        cv2.imwrite(str(out / "instance_mask.png"), snap.truth.instance.astype(np.uint16))
     write_cloud(out / "cloud.ply", snap.cloud_world, snap.cloud_colours)
     pts = np.vstack([c.points for c in snap.contacts]) if snap.contacts else np.zeros((0, 3))
     nrm = np.vstack([-c.normals for c in snap.contacts]) if snap.contacts else np.zeros((0, 3))

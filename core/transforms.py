@@ -5,7 +5,13 @@ so conversions happen here and nowhere else.
 """
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+
+def _rotation():
+    # scipy is imported on first use: camera worker processes start without it (~0.35 s).
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
 
 
 def make_T(R: np.ndarray | None = None, t: np.ndarray | None = None) -> np.ndarray:
@@ -36,23 +42,23 @@ def rotate(T: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 def from_xyz_rpy(xyz, rpy) -> np.ndarray:
     """Transform from a position (m) and roll-pitch-yaw (rad, fixed axes x-y-z)."""
-    return make_T(Rotation.from_euler("xyz", rpy).as_matrix(), np.asarray(xyz, float))
+    return make_T(_rotation().from_euler("xyz", rpy).as_matrix(), np.asarray(xyz, float))
 
 
 def to_xyz_rpy(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position (m) and roll-pitch-yaw (rad) of a transform."""
-    return T[:3, 3].copy(), Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
+    return T[:3, 3].copy(), _rotation().from_matrix(T[:3, :3]).as_euler("xyz")
 
 
 def quat_to_matrix(q_wxyz) -> np.ndarray:
     """3x3 rotation from a Hamilton quaternion ``[w, x, y, z]``."""
     w, x, y, z = q_wxyz
-    return Rotation.from_quat([x, y, z, w]).as_matrix()
+    return _rotation().from_quat([x, y, z, w]).as_matrix()
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     """Hamilton quaternion ``[w, x, y, z]`` with w >= 0 from a 3x3 rotation."""
-    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    x, y, z, w = _rotation().from_matrix(R).as_quat()
     q = np.array([w, x, y, z])
     return q if w >= 0 else -q
 
@@ -60,12 +66,12 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
 def rotvec_to_T(pose6) -> np.ndarray:
     """UR pose ``[x, y, z, rx, ry, rz]`` (m, rotation vector in rad) to a 4x4."""
     pose6 = np.asarray(pose6, float)
-    return make_T(Rotation.from_rotvec(pose6[3:]).as_matrix(), pose6[:3])
+    return make_T(_rotation().from_rotvec(pose6[3:]).as_matrix(), pose6[:3])
 
 
 def T_to_rotvec(T: np.ndarray) -> np.ndarray:
     """4x4 to a UR pose ``[x, y, z, rx, ry, rz]``."""
-    return np.concatenate([T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_rotvec()])
+    return np.concatenate([T[:3, 3], _rotation().from_matrix(T[:3, :3]).as_rotvec()])
 
 
 def rotation_angle(R: np.ndarray) -> float:

@@ -96,3 +96,15 @@ def test_unbuildable_scene_says_why(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "seed 2: the scene cannot be built" in err and "simulation." in err  # names the field to change
     assert not (tmp_path / "s").exists()
+
+
+def test_run_on_replayed_camera_frames(tmp_path, sim_config):
+    recording, run = tmp_path / "rec", tmp_path / "run"
+    assert main(["camera", "record", "--sim", "--seed", "6", "--seconds", "0.05", "--out", str(recording)]) == 0
+    assert main(["run", "--sim", "--seed", "6", "--camera-replay", str(recording), "--out", str(run)]) == 0
+    scene = json.loads((run / "scene.json").read_text())
+    world = _world_from(sim_config, scene)
+    points = np.asarray(o3d.io.read_point_cloud(str(run / "cloud.ply")).points)
+    sdf, _ = world.signed_distance(points[np.random.default_rng(1).choice(len(points), 2000, replace=False)])
+    assert np.median(np.abs(sdf)) < 0.003  # the recorded flange pose puts the replayed cloud on the objects
+    assert not (run / "instance_mask.png").exists()  # a recording has no ground-truth masks
