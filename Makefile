@@ -1,5 +1,5 @@
 # The README's two commands: `make run` (one job on the simulated cell) and `make test`.
-# Both set the machine up on first use: the Debian libusb that open3d and pyusb load,
+# Both set the machine up on first use: the Debian libusb that open3d and pyusb load (and openssl),
 # a .venv, torch's CPU build first (so nothing pulls a CUDA build), then the project.
 VENV  := .venv
 PY    := $(VENV)/bin/python
@@ -10,9 +10,12 @@ SEED ?= 0
 .PHONY: run test bench-smoke clean
 
 $(STAMP): pyproject.toml
-	@if ! ldconfig -p | grep -q 'libusb-1.0.so.0'; then \
-	  echo "installing libusb-1.0-0 (needed by open3d and pyusb)"; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0; fi
+	@missing=""; \
+	ldconfig -p | grep -q 'libusb-1.0.so.0' || missing="$$missing libusb-1.0-0"; \
+	command -v openssl >/dev/null || missing="$$missing openssl"; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing$$missing (libusb for open3d and pyusb; openssl for the TLS tests)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; fi
 	@test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -e '.[test]'

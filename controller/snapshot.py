@@ -13,6 +13,8 @@ import numpy as np
 
 from config.loader import load_config, shipped_path
 from controller import snapshot_files
+from controller.safety import SafeArm
+from controller.safety_limits import panda_safety_limits, ur5_safety_limits
 from controller.touch import guarded_touch
 from drivers.camera_factory import open_camera
 from core.errors import CellError, SceneError
@@ -66,7 +68,7 @@ def _target_centre(cell: SimCell) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def take_view(cell: SimCell) -> np.ndarray:
+def take_view(cell: SimCell, panda: SafeArm) -> np.ndarray:
     """Move the Panda so its camera looks at the target from the hemisphere; return T_world_camera."""
     centre = _target_centre(cell)
     towards_panda = cell.T_world_panda_base[:2, 3] - centre[:2]
@@ -79,8 +81,8 @@ def take_view(cell: SimCell) -> np.ndarray:
                                                      np.cos(elevation) * np.sin(az), np.sin(elevation)])
             T_world_camera = look_at(eye, centre)
             T_base_flange = T_base_world @ T_world_camera @ invert(cell.T_flange_camera)
-            if cell.panda.model.ik(T_base_flange, q_seed=cell.panda.joint_state().q).success:
-                cell.panda.move_pose(T_base_flange)
+            if panda.model.ik(T_base_flange, q_seed=panda.joint_state().q).success:
+                panda.move_pose(T_base_flange)
                 return cell.T_world_camera()
     raise CellError("no camera view on the hemisphere around the target is reachable by the Panda; "
                     "check geometry.T_world_panda_base")
@@ -148,7 +150,7 @@ def plan_touch(cell: SimCell):
                     "around the target for a side touch")
 
 
-def make_touch(cell: SimCell) -> tuple[list[Contacts], dict]:
+def make_touch(cell: SimCell, ur5: SafeArm) -> tuple[list[Contacts], dict]:
     """One guarded touch with the XELA outer pad; returns contacts (world frame) and a record."""
     cfg = cell.config
     for sensor in cell.tactile:
@@ -158,11 +160,11 @@ def make_touch(cell: SimCell) -> tuple[list[Contacts], dict]:
     cell.gripper.move(0.0, 0.1, 20.0)  # close the jaws: the touch uses a finger's back
     T_above, T_start, direction, max_travel = plan_touch(cell)
     T_base_world, to_tool0 = invert(cell.T_world_ur5_base), invert(cell.T_tool0_gripper)
-    cell.ur5.move_pose(T_base_world @ T_above @ to_tool0)
-    cell.ur5.move_pose(T_base_world @ T_start @ to_tool0, linear=True)
+    ur5.move_pose(T_base_world @ T_above @ to_tool0)
+    ur5.move_pose(T_base_world @ T_start @ to_tool0, linear=True)
     result = guarded_touch(
-        cell.ur5, cell.ur5.model, cell.tactile, T_base_world @ T_start @ to_tool0, T_base_world[:3, :3] @ direction,
-        max_travel_m=max_travel, speed_m_s=TOUCH_SPEED_M_S, dt_s=cell.ur5.servo_dt_s,
+        ur5, cell.tactile, T_base_world @ T_start @ to_tool0, T_base_world[:3, :3] @ direction,
+        max_travel_m=max_travel, speed_m_s=TOUCH_SPEED_M_S,
         tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
     )
     contacts = []
@@ -179,7 +181,7 @@ def make_touch(cell: SimCell) -> tuple[list[Contacts], dict]:
         "T_world_ur5_tool0_at_contact": (cell.T_world_ur5_base @ result.T_base_tool_at_contact).tolist()
         if result.contacted else None,
     }
-    cell.ur5.move_pose(T_base_world @ T_start @ to_tool0, linear=True)  # retract
+    ur5.move_pose(T_base_world @ T_start @ to_tool0, linear=True)  # retract
     return contacts, record
 
 
@@ -197,8 +199,10 @@ def _replayed_view(cell: SimCell, camera) -> tuple:
 
 def capture_snapshot(cell: SimCell, replay_camera=None) -> Snapshot:
     """One view (simulated, or replayed from a recording) and one touch."""
+    ur5 = SafeArm(cell.ur5, ur5_safety_limits(cell.config), cell.ur5.model)
+    panda = SafeArm(cell.panda, panda_safety_limits(cell.config), cell.panda.model)
     if replay_camera is None:
-        T_world_camera = take_view(cell)
+        T_world_camera = take_view(cell, panda)
         frame, intr = cell.camera.capture(), cell.camera.intrinsics()
         truth = cell.camera.last_truth
     else:
@@ -206,7 +210,7 @@ def capture_snapshot(cell: SimCell, replay_camera=None) -> Snapshot:
     pts, cols, _ = depth_to_cloud(frame.depth, intr.K(), frame.depth_scale, depth_min_m=cell.config.camera.depth_min_m,
                                   depth_max_m=cell.config.camera.depth_max_m, colour=frame.colour)
     snap = Snapshot(cell, T_world_camera, frame, truth, apply(T_world_camera, pts), cols)
-    snap.contacts, snap.touch = make_touch(cell)
+    snap.contacts, snap.touch = make_touch(cell, ur5)
     return snap
 
 

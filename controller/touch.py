@@ -12,8 +12,8 @@ import numpy as np
 
 from core.errors import SafetyStop
 from core.transforms import make_T
-from drivers.interfaces import Arm, TactileSensor
-from planning.kinematics import RobotModel
+from controller.safety import SafeArm
+from drivers.interfaces import TactileSensor
 
 
 @dataclass
@@ -27,13 +27,18 @@ class TouchResult:
     steps: int = 0
 
 
-def guarded_touch(arm: Arm, model: RobotModel, sensors: list[TactileSensor], T_base_tool_start: np.ndarray, direction_base: np.ndarray,
-                  *, max_travel_m: float, speed_m_s: float, dt_s: float, tau_f: float,
-                  press_m: float = 0.001, max_force_n: float = 15.0) -> TouchResult:
-    """Move from ``T_base_tool_start`` along ``direction_base`` (unit, arm base frame) until contact."""
+def guarded_touch(arm: SafeArm, sensors: list[TactileSensor], T_base_tool_start: np.ndarray, direction_base: np.ndarray,
+                  *, max_travel_m: float, speed_m_s: float, tau_f: float, max_force_n: float,
+                  press_m: float = 0.001) -> TouchResult:
+    """Move from ``T_base_tool_start`` along ``direction_base`` (unit, arm base frame) until contact.
+
+    The arm's safety limits refuse the touch up front when ``speed_m_s`` or the
+    force cap ``max_force_n`` exceed them, and stop it when a taxel force does.
+    """
+    arm.check_touch(speed_m_s=speed_m_s, max_force_n=max_force_n)
     direction = np.asarray(direction_base, float)
     direction /= np.linalg.norm(direction)
-    step = speed_m_s * dt_s
+    step = speed_m_s * arm.limits.servo_dt_s
     q = arm.joint_state().q
     travel, contact_at, steps = 0.0, None, 0
     frames = {}
@@ -41,17 +46,14 @@ def guarded_touch(arm: Arm, model: RobotModel, sensors: list[TactileSensor], T_b
         travel += step
         steps += 1
         target = make_T(T_base_tool_start[:3, :3], T_base_tool_start[:3, 3] + direction * travel)
-        solution = model.ik(target, q_seed=q, n_seeds=1)
+        solution = arm.model.ik(target, q_seed=q, n_seeds=1)
         if not solution.success:
             arm.stop()
             raise SafetyStop(f"{arm.name}: the touch line leaves the reachable workspace after {travel * 1000:.1f} mm")
         arm.servo_joints(solution.q)
         q = solution.q
         frames = {s.name: s.latest() for s in sensors}
-        peak_force = max(float(np.linalg.norm(f.forces, axis=1).max()) for f in frames.values())
-        if peak_force > max_force_n:
-            arm.stop()
-            raise SafetyStop(f"{arm.name}: contact force {peak_force:.2f} N over the limit {max_force_n} N")
+        arm.check_contact_force(max(float(np.linalg.norm(f.forces, axis=1).max()) for f in frames.values()))
         touching = any(float(f.normalised.max()) >= tau_f for f in frames.values())
         if touching and contact_at is None:
             contact_at = travel
