@@ -1,0 +1,174 @@
+"""`cell bench loop --json FILE [--seconds S] [--hz 500]`: the UR5 control loop, measured.
+
+The real ur_rtde client streams servoJ to the fake controller process (its own
+loopback address), with Ruckig online and a tactile predicate in every cycle: back-to-back
+guarded touches of the XELA fingertip on the simulated table, the fingertip sampled by
+a tactile feed process at the sensor's rate. controller.rt's loop paces the cycles.
+
+Reported (JSON ``summary``): period-error p50/p99/p99.9/max and missed deadlines, whether
+SCHED_FIFO was on, the worst guarded stop (cycles from the contact sample's arrival to
+the cycle that sent the hold), and the Zenoh state round trip to the Panda bridge from
+``bench/zenoh_rtt.py`` (null when that module is absent). ``--rt both`` runs without and
+then with real-time scheduling; ``summary`` is the last run, ``runs`` has each.
+"""
+
+import os
+
+# Single-threaded BLAS before numpy loads anywhere in this process (see controller/rt_setup.py).
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+SUMMARY_KEYS = ("cycles", "period_error_p50_ms", "period_error_p99_ms", "period_error_p999_ms",
+                "period_error_max_ms", "missed_deadlines", "rt_scheduling", "guarded_stop_cycles_max",
+                "zenoh_rtt_p50_ms", "zenoh_rtt_p99_ms")
+START_CLEARANCE_M = 0.010  # the fingertip starts this far above the table
+TRAVEL_M = 0.030  # guarded travel per touch (contact after ~10 mm)
+RT_PRIORITY = 80  # the loop; ur_rtde's receive threads get one more (see UR5RTDEArm.io_thread_ids)
+
+
+def _args(argv):
+    p = argparse.ArgumentParser(prog="cell bench loop", description=__doc__.split("\n\n")[0])
+    p.add_argument("--json", required=True, help="write the result here")
+    p.add_argument("--seconds", type=float, default=20.0, help="loop duration per run (20 s = 10,000 cycles)")
+    p.add_argument("--hz", type=float, default=500.0)
+    p.add_argument("--rt", choices=("on", "off", "both"), default="on", help="SCHED_FIFO + mlockall")
+    p.add_argument("--host", default="127.0.0.20", help="loopback address for the fake controller")
+    p.add_argument("--speed", type=float, default=0.02, help="guarded approach speed (m/s)")
+    p.add_argument("--cpu", type=int, default=None,
+                   help="pin the control process to this CPU (default with --rt on: the last one; -1: no pinning)")
+    p.add_argument("--zenoh-samples", type=int, default=2000, help="Zenoh round trips to time (0: skip)")
+    return p.parse_args(argv)
+
+
+def _start_feed(channel_name: str, lifetime_s: float) -> subprocess.Popen:
+    """Spawn the feed (it takes seconds to build its SimCell); ``_feed_ready`` waits for it."""
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root))
+    return subprocess.Popen([sys.executable, "-m", "sim_fakes.tactile_feed", "--shm", channel_name,
+                             "--lifetime-s", str(lifetime_s)], stdout=subprocess.PIPE, cwd=root, env=env)
+
+
+def _feed_ready(feed: subprocess.Popen) -> None:
+    if feed.stdout.closed:
+        return
+    line = feed.stdout.readline().strip()
+    feed.stdout.close()
+    if line != b"ready":
+        raise RuntimeError(f"the tactile feed process did not start (exit code {feed.poll()})")
+
+
+def _control_cpu(requested: int | None, mode: str) -> int | None:
+    if requested is not None:
+        return None if requested < 0 else requested
+    return max(os.sched_getaffinity(0)) if mode == "on" else None
+
+
+def _run(mode: str, args, channel, feed, cfg) -> dict:
+    import numpy as np
+
+    from bench._loop_episodes import TouchEpisodes
+    from controller.rt import PeriodicLoop
+    from controller.rt_setup import disable_realtime, enable_realtime, prioritise_threads
+    from drivers.ur5_guarded import plan_line
+    from drivers.ur5_rtde import UR5RTDEArm
+    from sim_fakes.fake_ur_process import FakeURProcess
+    from sim_fakes.tactile_feed import CLEARANCE
+
+    fake = FakeURProcess(args.host, lifetime_s=args.seconds + 120, rt_priority=70 if mode == "on" else 0).start()
+    status = enable_realtime(RT_PRIORITY) if mode == "on" else None  # before connecting: threads inherit it
+    cpu = _control_cpu(args.cpu, mode)
+    if cpu is not None:  # one CPU: no migrations of the loop between a busy and an idle core
+        os.sched_setaffinity(0, {cpu})
+    arm = UR5RTDEArm(cfg.ur5.model_copy(update={"host": args.host, "rtde_frequency_hz": args.hz}))
+    try:
+        arm.connect()
+        io_threads = prioritise_threads(arm.io_thread_ids(), RT_PRIORITY + 1) if status and status.fifo else ""
+        _feed_ready(feed)
+        T = arm.model.fk(arm.joint_state().q)
+        T[2, 3] -= channel.buf[CLEARANCE] - START_CLEARANCE_M  # lower the tool: the fingertip just above
+        arm.move_pose(T, speed_scale=0.8)
+        q0 = arm.joint_state().q
+        path = plan_line(arm.model, q0, [0.0, 0.0, -1.0], TRAVEL_M)
+        stream = arm.servo_stream()
+        episodes = TouchEpisodes(stream, arm.model, path, channel, speed_m_s=args.speed, travel_m=TRAVEL_M,
+                                 accel_m_s2=cfg.ur5.guarded_acceleration_m_s2, tau_f=cfg.tactile[0].tau_f,
+                                 period_s=1.0 / args.hz)
+        load_before = os.getloadavg()
+        stats = PeriodicLoop(args.hz).run(episodes.step, max_cycles=int(args.seconds * args.hz))
+        load_after = os.getloadavg()
+        stream.finish()
+    finally:
+        arm.close()
+        if status is not None:
+            disable_realtime()
+        os.sched_setaffinity(0, range(os.cpu_count()))
+        fake.stop()
+    summary = dict(stats.summary(), rt_scheduling=bool(status and status.fifo),
+                   guarded_stop_cycles_max=episodes.stop_cycles_max())
+    contacts = [t for t in episodes.touches if t["contacted"]]
+    return {"mode": mode, "summary": summary,
+            "details": {"realtime": status.message if status else "default scheduler (SCHED_OTHER), memory not locked",
+                        "ur_rtde_threads": io_threads, "cpu": cpu,
+                        "histogram_us": stats.histogram, "wake_latency_max_ms": stats.wake_latency_max_ms,
+                        "step_time_max_ms": stats.step_time_max_ms, "touches": len(episodes.touches),
+                        "contacts": len(contacts),
+                        "contact_z_spread_mm": round(1e3 * float(np.ptp([t["contact_z_m"] for t in contacts])), 3)
+                        if contacts else None,
+                        "sample_age_ms_max": max((t["sample_age_ms"] for t in contacts), default=None),
+                        "loadavg_before_after": [round(load_before[0], 2), round(load_after[0], 2)]}}
+
+
+def _zenoh_rtt(samples: int) -> tuple[float | None, float | None, str]:
+    if samples <= 0:
+        return None, None, "skipped (--zenoh-samples 0): reported null"
+    try:
+        module = importlib.import_module("bench.zenoh_rtt")
+    except ModuleNotFoundError:
+        return None, None, "bench/zenoh_rtt.py is not there (the Panda/Zenoh half provides it): reported null"
+    try:
+        result = module.measure_state_rtt(samples)
+    except Exception as e:  # the colleague's half failing must not hide this benchmark's figures
+        return None, None, f"bench.zenoh_rtt.measure_state_rtt({samples}) failed: {type(e).__name__}: {e}"
+    return result["p50_ms"], result["p99_ms"], f"bench.zenoh_rtt.measure_state_rtt({samples})"
+
+
+def main(argv: list[str]) -> int:
+    args = _args(argv)
+    from controller.rt_setup import pin_blas_threads
+
+    blas = pin_blas_threads(1)
+    from config.loader import load_config, shipped_path
+    from sim_fakes.tactile_feed import STOP, TactileFeedChannel
+
+    cfg = load_config(shipped_path("sim"))
+    channel = TactileFeedChannel(create=True)
+    modes = ("off", "on") if args.rt == "both" else (args.rt,)
+    feed = _start_feed(channel.name, lifetime_s=len(modes) * (args.seconds + 120))
+    try:
+        runs = [_run(mode, args, channel, feed, cfg) for mode in modes]
+    finally:
+        channel.buf[STOP] = 1.0  # ask the feed to stop
+        try:
+            feed.wait(5)
+        except subprocess.TimeoutExpired:
+            feed.kill()
+        channel.close()
+    p50, p99, zenoh_note = _zenoh_rtt(args.zenoh_samples)
+    summary = dict(runs[-1]["summary"], zenoh_rtt_p50_ms=p50, zenoh_rtt_p99_ms=p99)
+    result = {"summary": {k: summary[k] for k in SUMMARY_KEYS}, "runs": [r["summary"] for r in runs],
+              "details": {"runs": runs, "blas": blas, "zenoh": zenoh_note, "hz": args.hz,
+                          "seconds_per_run": args.seconds, "host": args.host, "cpus": os.cpu_count(),
+                          "note": "shared 2-core VM: other work on the machine disturbs the timings",
+                          "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}}
+    text = json.dumps(result, indent=2)
+    Path(args.json).write_text(text + "\n")
+    print(text)
+    return 0

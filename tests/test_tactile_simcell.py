@@ -1,0 +1,66 @@
+"""The simulated cell behind its protocol fakes: the real gripper and tactile drivers grasp a
+simulated box, and the squeezed finger's taxels report it."""
+
+import time
+
+import numpy as np
+import pytest
+
+from core.transforms import make_T
+from drivers.contactile import ContactileSensor
+from drivers.interfaces import ObjectDetection
+from drivers.robotiq import RobotiqGripper
+from drivers.xela import xela_sensor
+from perception.tactile.normalise import normaliser_for
+from sim_fakes.protocol_cell import ProtocolCell
+from sim_fakes.shapes import make_shape
+from sim_fakes.world import SimObject
+
+BOX_WIDTH_M = 0.040
+OFFSET_M = 0.0005  # towards the left finger: it touches first and is 2 x 0.5 mm deep when the right one arrives
+
+
+@pytest.fixture()
+def cell(sim_config):
+    from sim_fakes.cell import SimCell
+
+    config = sim_config.model_copy(deep=True)
+    for s in config.tactile:
+        s.baseline_samples = 10
+    config.gripper.modbus_timeout_s = 0.5  # the fakes share this process and query the world
+    with SimCell(config) as sim:
+        yield sim
+
+
+def _until(sensor, predicate, timeout_s=2.0):
+    frame, deadline = sensor.latest(), time.monotonic() + timeout_s
+    while not predicate(frame):
+        frame = sensor.reader.wait_frame(frame.seq, max(0.0, deadline - time.monotonic()))
+        assert frame is not None, "no frame satisfied the condition in time"
+    return frame
+
+
+def test_a_grasp_in_the_simulated_cell_through_the_real_drivers(cell):
+    with ProtocolCell(cell, time_scale=5.0) as fakes:
+        config = fakes.config()
+        xela_cfg, ct_cfg = config.tactile
+        finger = config.gripper.finger
+        with RobotiqGripper(config.gripper) as gripper, \
+                xela_sensor(xela_cfg, finger, normaliser_for(xela_cfg), slcan_settle_s=0.0) as xela, \
+                ContactileSensor(ct_cfg, finger, normaliser_for(ct_cfg)) as contactile:
+            gripper.activate(timeout_s=2.0)
+            xela.start()
+            contactile.start()
+            # a box between the open jaws, level with the fingers, slightly towards the left one
+            z = config.gripper.finger_root_z_m + finger.length / 2
+            shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.05,
+                               size_y=BOX_WIDTH_M, size_z=0.05)
+            cell.world.objects.append(SimObject("grasped", "clutter", shape, "opaque", np.ones(3), np.eye(4)))
+            cell.world.set_pose("grasped", cell.T_world_gripper() @ make_T(np.eye(3), [0.0, OFFSET_M, z - 0.025]))
+            status = gripper.move(0.0, 0.2, 60.0, timeout_s=5.0)
+            assert status.object_detection == ObjectDetection.CONTACT_CLOSING
+            assert status.width_m == pytest.approx(BOX_WIDTH_M - 2 * OFFSET_M, abs=0.0015)
+            frame = _until(xela, lambda f: f.normalised.max() >= xela_cfg.tau_f)
+            touched = set(np.flatnonzero(frame.normalised >= xela_cfg.tau_f))
+            assert touched and touched <= set(xela.layout.pad_taxels("inner"))  # only the gripping face
+            assert contactile.latest().normalised[contactile.layout.pad_taxels("outer")].max() < ct_cfg.tau_f
