@@ -1,6 +1,5 @@
 """The Contactile driver (pyserial) against the fake controller on a pty."""
 
-import time
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ from drivers.contactile import ContactileSensor
 from perception.tactile.normalise import normaliser_for
 from sim_fakes.fake_contactile import FakeContactile
 from sim_fakes.force_sources import ScriptedPress
+from tests.tactile_support import frame_after, frame_until
 
 
 @pytest.fixture()
@@ -28,26 +28,10 @@ def rig(sim_config):
             yield sensor, fake, press, layout
 
 
-def _until(sensor, predicate, timeout_s=2.0):
-    """The first new frame (newest at each wake-up) that satisfies ``predicate``: robust to reader lag."""
-    seq, deadline = sensor.latest().seq, time.monotonic() + timeout_s
-    while True:
-        frame = sensor.reader.wait_frame(seq, max(0.0, deadline - time.monotonic()))
-        assert frame is not None, "no frame satisfied the condition in time"
-        if predicate(frame):
-            return frame
-        seq = frame.seq
-
-
-def _after(sensor, frames=5):
-    """A frame at least ``frames`` newer than the current one."""
-    return sensor.reader.wait_frame(sensor.latest().seq + frames, timeout_s=2.0)
-
-
 def test_start_biases_the_controller_and_streams_at_rest(rig):
     sensor, fake, _, _ = rig
     assert b"z" in fake.commands and b"f1000" in fake.commands
-    frame = _after(sensor)
+    frame = frame_after(sensor, 5)
     assert frame.forces.shape == (18, 3) and frame.normalised.max() < sensor.config.tau_f
     assert sensor.health().ok and sensor.health().state == "streaming"
 
@@ -56,11 +40,11 @@ def test_a_press_is_a_contact_on_exactly_the_pressed_pillars(rig):
     sensor, _, press, layout = rig
     taxels = layout.pad_taxels("inner")[[0, 4]]
     press.press(taxels, 0.8)
-    frame = _until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
+    frame = frame_until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
     assert np.flatnonzero(frame.normalised >= sensor.config.tau_f).tolist() == taxels.tolist()
     assert np.allclose(frame.forces[taxels], -layout.normals[taxels] * 0.8, atol=0.02)
     press.release()
-    _until(sensor, lambda f: f.normalised.max() < sensor.config.tau_f)
+    frame_until(sensor, lambda f: f.normalised.max() < sensor.config.tau_f)
 
 
 def test_rate_and_slip_commands_are_confirmed_from_the_stream(rig):
@@ -74,7 +58,7 @@ def test_rate_and_slip_commands_are_confirmed_from_the_stream(rig):
     forces = np.zeros((layout.count, 3))
     forces[taxel] = -layout.normals[taxel] * 0.5 + [0.0, 0.0, 0.6]  # shear beyond the friction cone
     press._forces = forces
-    _until(sensor, lambda f: f.normalised[taxel] >= sensor.config.tau_f)
+    frame_until(sensor, lambda f: f.normalised[taxel] >= sensor.config.tau_f)
     extras = sensor.latest_extras()
     assert extras.slip_detection and np.flatnonzero(extras.slipping).tolist() == [taxel]
     assert extras.displacement_mm.shape == (18, 3)
@@ -88,8 +72,8 @@ def test_bad_frames_are_counted_and_never_a_contact(rig, fault):
     q = sensor.subscribe()
     before = sensor.health().counters
     fake.inject(fault, count=3)
-    _until(sensor, lambda f: sensor.counters.corrupt - before["corrupt"] >= 3)
-    _after(sensor, 5)
+    frame_until(sensor, lambda f: sensor.counters.corrupt - before["corrupt"] >= 3)
+    frame_after(sensor, 5)
     after = sensor.health().counters
     assert after["corrupt"] - before["corrupt"] >= 3
     assert after["dropped"] == before["dropped"]  # rejected frames are corrupt, not silently lost
@@ -102,7 +86,7 @@ def test_garbage_between_frames_is_skipped(rig):
     sensor, fake, _, _ = rig
     before = sensor.health().counters
     fake.inject("garbage", count=5)
-    _until(sensor, lambda f: sensor.counters.garbage_bytes - before["garbage_bytes"] >= 5 * 37)
+    frame_until(sensor, lambda f: sensor.counters.garbage_bytes - before["garbage_bytes"] >= 5 * 37)
     after = sensor.health().counters
     assert after["garbage_bytes"] - before["garbage_bytes"] >= 5 * 37 and after["dropped"] == before["dropped"]
 
@@ -118,7 +102,7 @@ def test_unplugged_port_raises_on_the_next_read_and_reconnects(rig):
         sensor.reconnect()  # still unplugged
     fake.plug()
     sensor.reconnect()
-    assert _after(sensor).normalised.max() < sensor.config.tau_f
+    assert frame_after(sensor, 5).normalised.max() < sensor.config.tau_f
 
 
 def test_a_silent_port_makes_latest_stale(rig):

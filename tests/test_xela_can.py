@@ -1,7 +1,6 @@
 """XELA over raw CAN: payload layout, sample assembly, and the driver through python-can
 (slcan over a pty, and the virtual bus) against the fake board."""
 
-import time
 
 import numpy as np
 import pytest
@@ -13,6 +12,7 @@ from drivers.xela import TaxelAssembler, XelaCanSensor, decode_taxel_payload, ta
 from perception.tactile.normalise import normaliser_for
 from sim_fakes.fake_xela import FakeXelaSlcan, FakeXelaVirtual, taxel_payload
 from sim_fakes.force_sources import ScriptedPress
+from tests.tactile_support import frame_after, frame_until
 
 
 def test_taxel_payload_layout_is_byte_exact():
@@ -61,34 +61,19 @@ def rig(request, sim_config):
             yield sensor, fake, press, layout
 
 
-def _until(sensor, predicate, timeout_s=2.0):
-    """The first new frame (newest at each wake-up) that satisfies ``predicate``: robust to reader lag."""
-    seq, deadline = sensor.latest().seq, time.monotonic() + timeout_s
-    while True:
-        frame = sensor.reader.wait_frame(seq, max(0.0, deadline - time.monotonic()))
-        assert frame is not None, "no frame satisfied the condition in time"
-        if predicate(frame):
-            return frame
-        seq = frame.seq
-
-
-def _after(sensor, frames=3):
-    return sensor.reader.wait_frame(sensor.latest().seq + frames, timeout_s=2.0)
-
-
 def test_start_frame_opens_the_stream(rig):
     sensor, fake, _, _ = rig
     assert isinstance(sensor, XelaCanSensor) and fake.streaming
     if isinstance(fake, FakeXelaSlcan):
         assert fake.host_lines[:4] == [b"C", b"S8", b"", b"O"] and b"t20120700" in fake.host_lines
-    assert _after(sensor).normalised.max() < sensor.config.tau_f
+    assert frame_after(sensor).normalised.max() < sensor.config.tau_f
 
 
 def test_a_press_on_the_outer_pad_is_a_contact_on_exactly_those_taxels(rig):
     sensor, _, press, layout = rig
     taxels = layout.pad_taxels("outer")[[1, 2, 5, 6]]
     press.press(taxels, 0.4)
-    frame = _until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
+    frame = frame_until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
     assert np.flatnonzero(frame.normalised >= sensor.config.tau_f).tolist() == taxels.tolist()
     assert np.allclose(frame.forces[taxels], -layout.normals[taxels] * 0.4, atol=0.02)
 
@@ -103,8 +88,8 @@ def test_bad_can_input_is_counted_and_never_a_contact(rig):
     bad_lines = 2 if isinstance(fake, FakeXelaSlcan) else 0
     c = sensor.counters
     # the invalid marker (+ the unparsable lines) are corrupt; the taxel frame that never came is dropped
-    _until(sensor, lambda f: c.corrupt - before["corrupt"] >= 1 + bad_lines and c.dropped - before["dropped"] >= 1)
-    _after(sensor, 3)
+    frame_until(sensor, lambda f: c.corrupt - before["corrupt"] >= 1 + bad_lines and c.dropped - before["dropped"] >= 1)
+    frame_after(sensor, 3)
     while not q.empty():
         assert q.get_nowait().normalised.max() < sensor.config.tau_f
     assert sensor.reader.alive
@@ -120,4 +105,4 @@ def test_unplugged_adapter_raises_and_reconnects(rig):
     fake.plug()
     fake.streaming = False  # the board needs a new start frame after a power cycle
     sensor.reconnect()
-    assert fake.streaming and _after(sensor).normalised.max() < sensor.config.tau_f
+    assert fake.streaming and frame_after(sensor).normalised.max() < sensor.config.tau_f

@@ -2,7 +2,6 @@
 
 import json
 
-import time
 
 import numpy as np
 import pytest
@@ -14,6 +13,7 @@ from drivers.xela_server import XelaServerSensor, parse_server_message
 from perception.tactile.normalise import normaliser_for
 from sim_fakes.fake_xela_server import FakeXelaServer
 from sim_fakes.force_sources import ScriptedPress
+from tests.tactile_support import frame_after, frame_until
 
 
 def _message(seq=5, taxels=2, data="8000,8001,8002,7FFF,8000,FFFF", key="1"):
@@ -48,27 +48,12 @@ def rig(sim_config):
             yield sensor, server, press, layout
 
 
-def _until(sensor, predicate, timeout_s=2.0):
-    """The first new frame (newest at each wake-up) that satisfies ``predicate``: robust to reader lag."""
-    seq, deadline = sensor.latest().seq, time.monotonic() + timeout_s
-    while True:
-        frame = sensor.reader.wait_frame(seq, max(0.0, deadline - time.monotonic()))
-        assert frame is not None, "no frame satisfied the condition in time"
-        if predicate(frame):
-            return frame
-        seq = frame.seq
-
-
-def _after(sensor, frames=3):
-    return sensor.reader.wait_frame(sensor.latest().seq + frames, timeout_s=2.0)
-
-
 def test_press_through_the_server_is_a_contact_on_those_taxels(rig):
     sensor, _, press, layout = rig
     assert isinstance(sensor, XelaServerSensor)
     taxels = layout.pad_taxels("tip")[:2]
     press.press(taxels, 0.3)
-    frame = _until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
+    frame = frame_until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
     assert np.flatnonzero(frame.normalised >= sensor.config.tau_f).tolist() == taxels.tolist()
 
 
@@ -78,8 +63,8 @@ def test_bad_messages_are_counted_and_never_a_contact(rig, fault):
     q = sensor.subscribe()
     before = sensor.health().counters
     server.inject(fault, count=2)
-    _until(sensor, lambda f: sensor.counters.corrupt - before["corrupt"] >= 2)
-    _after(sensor, 3)
+    frame_until(sensor, lambda f: sensor.counters.corrupt - before["corrupt"] >= 2)
+    frame_after(sensor, 3)
     after = sensor.health().counters
     assert after["corrupt"] - before["corrupt"] == 2 and after["dropped"] == before["dropped"]
     while not q.empty():
@@ -93,7 +78,7 @@ def test_server_restart_raises_and_reconnects(rig):
     with pytest.raises(DeviceError, match="xela_server"):
         sensor.latest()
     sensor.reconnect()
-    assert _after(sensor).normalised.max() < sensor.config.tau_f
+    assert frame_after(sensor).normalised.max() < sensor.config.tau_f
 
 
 def test_no_server_is_a_device_error_with_a_hint(sim_config):
