@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from config.hand_geometry import T_gripper_finger, finger_box
 from config.loader import load_config, shipped_path
 from controller import snapshot_files
 from controller.safety import SafeArm
@@ -20,7 +21,7 @@ from drivers.camera_factory import open_camera
 from core.errors import CellError, SceneError
 from core.transforms import apply, invert, look_at, make_T
 from perception.cloud import depth_to_cloud
-from perception.tactile.contacts import Contacts, taxel_contacts
+from perception.tactile.contacts import Contacts, world_contacts
 from sim_fakes.cell import SimCell
 
 VIEW_RADIUS_M = 0.55  # hemisphere radius around the target (DESIGN.md)
@@ -103,8 +104,6 @@ def _touch_gripper_pose(pad_centre: np.ndarray, direction: np.ndarray, cell: Sim
 
 def _path_clear(cell: SimCell, T_world_gripper_path: list[np.ndarray]) -> bool:
     """Finger bodies stay clear of every object but the target along the path."""
-    from config.hand_geometry import T_gripper_finger, finger_box
-
     half, centre = finger_box(cell.config.gripper)
     corners = centre + half * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 0, 1)])
     others = [o for o in cell.world.objects if o.role != "target"]
@@ -167,10 +166,14 @@ def make_touch(cell: SimCell, ur5: SafeArm) -> tuple[list[Contacts], dict]:
         max_travel_m=max_travel, speed_m_s=TOUCH_SPEED_M_S,
         tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
     )
+    # Contacts from what the real cell knows too: the flange pose, the mount and the jaw opening.
+    T_world_tool0 = cell.T_world_ur5_base @ ur5.tool_pose().T_base_tool
+    opening = cell.gripper.status().width_m
     contacts = []
     for sensor, sc in zip(cell.tactile, cfg.tactile):
         frame = result.frames[sensor.name]
-        found = taxel_contacts(frame.forces, frame.normalised, sensor.layout, cell.T_world_finger(sc.finger),
+        found = world_contacts(frame.forces, frame.normalised, sensor.layout, T_world_tool0=T_world_tool0,
+                               T_tool0_gripper=cell.T_tool0_gripper, gripper=cfg.gripper, opening_m=opening,
                                tau_f=sc.tau_f, t_ns=frame.t_ns)
         if len(found):
             contacts.append(found)

@@ -9,7 +9,6 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import ConvexHull
 
-from core.transforms import apply
 
 TOPVIEW_RES_M = 0.002  # height-map cell for the top view
 

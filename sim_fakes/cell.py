@@ -7,8 +7,8 @@ so moving an arm moves its gripper, fingers and camera with it.
 
 import numpy as np
 
-from config.hand_geometry import T_gripper_finger
 from config.schema import CellConfig
+from perception.tactile.contacts import finger_pose
 from planning.kinematics import load_panda, load_ur5
 from sim_fakes.arms import SimArm
 from sim_fakes.camera import SimCamera
@@ -62,7 +62,8 @@ class SimCell:
         return self.T_world_ur5_base @ self.ur5.tool_pose().T_base_tool @ self.T_tool0_gripper
 
     def T_world_finger(self, finger: str) -> np.ndarray:
-        return self.T_world_gripper() @ T_gripper_finger(self.config.gripper, finger, self.gripper.width_m)
+        T_world_tool0 = self.T_world_ur5_base @ self.ur5.tool_pose().T_base_tool
+        return finger_pose(T_world_tool0, self.T_tool0_gripper, self.config.gripper, finger, self.gripper.width_m)
 
     def _finger_pose_source(self, finger: str):
         return lambda: self.T_world_finger(finger)

@@ -29,7 +29,7 @@ def test_H_annihilates_the_true_quaternion(seed):
 def test_H_with_the_sign_slip_does_not_annihilate_the_truth():
     """-[s]x instead of [s]x would fit the inverse rotation: pin the sign."""
     a, b, x = _random_pairs(3)
-    d, s = b - a, b + a
+    s = b + a
     wrong = qf.pseudo_measurement(a, b)
     wrong[:, 1:, 1:] = -qf.skew(s)
     assert np.abs(wrong @ x).max() > 1e-2
