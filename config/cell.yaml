@@ -62,10 +62,12 @@ tactile:
       - {name: inner, face: inner, rows: 3, cols: 3, pitch_m: 0.0065}
 camera:
   kind: azure_kinect
-  # Azure Kinect NFOV unbinned depth mode, colour registered to depth.
-  intrinsics: {width: 640, height: 576, fx: 504.2, fy: 504.4, cx: 321.3, cy: 332.0}
+  # Azure Kinect WFOV 2x2-binned depth mode, colour registered to depth. Its operating
+  # range starts at 0.25 m: views from the 0.55 m hemisphere put object tops 0.3-0.5 m
+  # from the camera, inside NFOV's 0.5 m blind zone.
+  depth_mode: wfov_2x2binned
+  intrinsics: {width: 512, height: 512, fx: 252.4, fy: 252.5, cx: 257.3, cy: 258.8}
   depth_scale: 1000.0
-  # NFOV unbinned operating range (Azure Kinect hardware spec).
-  depth_min_m: 0.5
-  depth_max_m: 3.86
+  depth_min_m: 0.25
+  depth_max_m: 2.88
   fps: 30

@@ -23,7 +23,8 @@ def test_record_sim_writes_frames_with_flange_poses(sim_recorded, sim_config, ca
     for f in rec.frames:
         assert f.T_base_flange.shape == (4, 4) and np.allclose(f.T_base_flange[3], [0, 0, 0, 1])
     assert main(["camera", "check", str(sim_recorded)]) == 0
-    assert "2 frames 640x576, 30.0 Hz, 2 with flange pose" in capsys.readouterr().out
+    intr = sim_config.camera.intrinsics
+    assert f"2 frames {intr.width}x{intr.height}, 30.0 Hz, 2 with flange pose" in capsys.readouterr().out
 
 
 def test_record_through_the_factory_copies_a_replay_exactly(sim_recorded, tmp_path):

@@ -38,13 +38,13 @@ def found(_name):
 
 @pytest.fixture
 def kinect(sim_config):
-    return sim_config.camera.model_copy(update={"kind": "azure_kinect"})  # NFOV unbinned, 640x576
+    return sim_config.camera.model_copy(update={"kind": "azure_kinect"})  # WFOV 2x2-binned, 512x512
 
 
 def test_the_shipped_kinect_modes_fit_the_shipped_intrinsics(kinect):
     s = azure_settings(kinect)
-    assert (s.width, s.height, s.align_depth_to_colour) == (640, 576, False)
-    assert s.open3d_config()["depth_mode"] == "K4A_DEPTH_MODE_NFOV_UNBINNED"
+    assert (s.width, s.height, s.align_depth_to_colour) == (512, 512, False)  # wfov_2x2binned
+    assert s.open3d_config()["depth_mode"] == "K4A_DEPTH_MODE_WFOV_2X2BINNED"
 
 
 @pytest.mark.parametrize("update, needle", [

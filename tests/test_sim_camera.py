@@ -29,8 +29,9 @@ def _centre_patch(image, half=40):
 def test_box_at_known_distance_reads_back_within_noise(sim_config):
     cam = _camera(sim_config, world_with(box_object("box", BOX, (0.0, 0.0))))
     frame = cam.capture()
-    z = _centre_patch(frame.depth_m()).ravel()
     expected = CAMERA_HEIGHT - BOX[2]
+    half = int(0.8 * (BOX[0] / 2) * cam.intrinsics().fx / expected)  # pixels well inside the box top
+    z = _centre_patch(frame.depth_m(), half).ravel()
     noise = sim_config.simulation.depth_noise
     sigma = noise.sigma_0_m + noise.k_per_m * expected ** 2
     assert np.all(z > 0)
