@@ -17,9 +17,9 @@ from controller import snapshot_files
 from controller.safety import SafeArm
 from controller.safety_limits import panda_safety_limits, ur5_safety_limits
 from controller.touch import guarded_touch
-from drivers.camera_factory import open_camera
 from core.errors import CellError, SceneError
 from core.transforms import apply, invert, look_at, make_T
+from drivers.camera_factory import open_camera
 from perception.cloud import depth_to_cloud
 from perception.tactile.contacts import Contacts, world_contacts
 from sim_fakes.cell import SimCell
