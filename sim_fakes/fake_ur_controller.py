@@ -34,6 +34,7 @@ from sim_fakes.ur_dashboard import WELCOME, answer
 
 RTDE_PORT, DASHBOARD_PORT, SCRIPT_PORT, FAULT_PORT = 30004, 29999, 30003, 29990
 MAX_CATCHUP_TICKS = 5  # after a late wake-up, run at most this many ticks before re-phasing
+CONTROL_DROP_DELAY_NS = 150_000_000  # see _drop
 MAX_BACKLOG_BYTES = 1 << 20  # a client this far behind in reading is dropped
 _PROGRAM_END = re.compile(r"^end[ \t\r]*$", re.MULTILINE)
 
@@ -65,6 +66,7 @@ class FakeURServer:
         self.deadline_ns = time.monotonic_ns() + int(lifetime_s * 1e9) if lifetime_s > 0 else None
         self.stalled_until_ns: float | None = float("inf") if mute else None
         self.dropped_until_ns: int | None = None
+        self._control_drop: tuple[int, list] | None = None  # (when, control-interface links) of a drop
         self.quit = False
         self.fault_listener = self._listen(fault_port)
         self.sel.register(self.fault_listener, selectors.EVENT_READ, ("accept", "fault"))
@@ -244,8 +246,17 @@ class FakeURServer:
 
     # -- faults ------------------------------------------------------------------------
     def _drop(self, until_ns: int) -> None:
-        for conn in [c for c in self.conns if c.kind != "fault"]:
+        """Reset every link; the control interfaces' RTDE sockets CONTROL_DROP_DELAY_NS later.
+
+        ur_rtde 1.6.5 can segfault when its control socket is torn down by its receive
+        thread while the main thread is inside servoJ (seen once in a full test run).
+        Resetting the data streams first lets the client see the drop and stop sending
+        before its control socket goes, so the test exercises the driver, not that race.
+        """
+        control = [c for c in self.conns if c.kind == "rtde" and c.in_recipes]
+        for conn in [c for c in self.conns if c.kind != "fault" and c not in control]:
             self._close(conn, reset=True)
+        self._control_drop = (time.monotonic_ns() + CONTROL_DROP_DELAY_NS, control)
         for listener in self.listeners.values():
             try:
                 self.sel.unregister(listener)
@@ -268,6 +279,11 @@ class FakeURServer:
                 self.sel.register(sock, selectors.EVENT_READ | selectors.EVENT_WRITE, data)
 
     def _expire_faults(self, now: int) -> None:
+        if self._control_drop and now >= self._control_drop[0]:
+            for conn in self._control_drop[1]:
+                if conn in self.conns:
+                    self._close(conn, reset=True)
+            self._control_drop = None
         if self.stalled and now >= self.stalled_until_ns:
             self._set_stalled(None)
         if self.dropped_until_ns is not None and now >= self.dropped_until_ns:
