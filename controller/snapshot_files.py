@@ -50,13 +50,9 @@ def height_map(world, lo_xy, hi_xy, res=TOPVIEW_RES_M):
     ys = np.arange(lo_xy[1], hi_xy[1], res)
     gx, gy = np.meshgrid(xs, ys)
     origins = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 2.0)])
-    rays = np.hstack([origins, np.tile([0.0, 0.0, -1.0], (gx.size, 1))]).astype(np.float32)
-    scene, owner = world.raycasting_scene()
-    hit = scene.cast_rays(o3d.core.Tensor(rays))
-    t = hit["t_hit"].numpy()
-    ids = np.array([owner.get(int(g), -1) for g in hit["geometry_ids"].numpy()])
-    height = np.where(np.isfinite(t), 2.0 - t, np.nan).reshape(gx.shape)
-    return height, ids.reshape(gx.shape), (xs[0], xs[-1], ys[0], ys[-1])
+    hit = world.cast_rays(np.hstack([origins, np.tile([0.0, 0.0, -1.0], (gx.size, 1))]))
+    height = np.where(np.isfinite(hit["t_hit"]), 2.0 - hit["t_hit"], np.nan).reshape(gx.shape)
+    return height, hit["object_index"].reshape(gx.shape), (xs[0], xs[-1], ys[0], ys[-1])
 
 
 def write_topview(snap, path: Path) -> None:

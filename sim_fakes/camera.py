@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import open3d as o3d
 
 from config.schema import CameraConfig, DepthNoise, Intrinsics
 from core.transforms import rotate
@@ -83,21 +82,13 @@ class SimCamera(RGBDCamera):
         h, w = self.config.intrinsics.height, self.config.intrinsics.width
         dirs_w = rotate(T_world_camera, self._rays.reshape(-1, 3))
         origin = np.broadcast_to(T_world_camera[:3, 3], dirs_w.shape)
-        rays = o3d.core.Tensor(np.hstack([origin, dirs_w]).astype(np.float32))
-        scene, owner = self.world.raycasting_scene()
-        hit = scene.cast_rays(rays)
-        t = hit["t_hit"].numpy().astype(np.float64)
-        gid = hit["geometry_ids"].numpy().astype(np.int64)
-        normals = hit["primitive_normals"].numpy().astype(np.float64)
-        index = np.array([owner.get(int(g), -1) for g in np.unique(gid)])
-        lookup = dict(zip(np.unique(gid), index))
-        obj_index = np.vectorize(lookup.get, otypes=[np.int64])(gid) if len(gid) else gid
-        obj_index[~np.isfinite(t)] = -1
-
-        z = t * self._rays.reshape(-1, 3)[:, 2]
-        cos_inc = np.abs(np.einsum("ij,ij->i", normals, dirs_w))
+        rays = np.hstack([origin, dirs_w])
+        hit = self.world.cast_rays(rays)
+        obj_index = hit["object_index"]
+        z = hit["t_hit"] * self._rays.reshape(-1, 3)[:, 2]
+        cos_inc = np.abs(np.einsum("ij,ij->i", hit["normals"], dirs_w))
         depth = self._depth_model(z, cos_inc, obj_index)
-        colour = self._shade(obj_index, cos_inc, rays, hit)
+        colour = self._shade(obj_index, cos_inc, rays)
         truth = self._truth(obj_index.reshape(h, w))
         frame = RGBDFrame(self.clock.now_ns(), colour.reshape(h, w, 3), depth.reshape(h, w), self.config.depth_scale)
         return frame, truth
@@ -130,7 +121,7 @@ class SimCamera(RGBDCamera):
             lost |= (v - cv) ** 2 + (u - cu) ** 2 < self._rng.uniform(3, 12) ** 2
         return lost.ravel() & specular
 
-    def _shade(self, obj_index, cos_inc, rays, hit) -> np.ndarray:
+    def _shade(self, obj_index, cos_inc, rays) -> np.ndarray:
         """Headlight Lambert shading; transparent surfaces show the opaque scene behind, tinted."""
         colours = np.vstack([np.array([o.colour for o in self.world.objects]), BACKGROUND_RGB])
         lit = colours[obj_index] * (0.35 + 0.65 * cos_inc[:, None])
@@ -138,12 +129,9 @@ class SimCamera(RGBDCamera):
         materials = np.array([o.material for o in self.world.objects] + ["none"])
         clear = materials[obj_index] == "transparent"
         if clear.any():
-            opaque_scene, owner = self.world.raycasting_scene(exclude_materials=("transparent",))
-            behind = opaque_scene.cast_rays(rays[o3d.core.Tensor(np.flatnonzero(clear).astype(np.int64))])
-            gid = behind["geometry_ids"].numpy().astype(np.int64)
-            idx = np.array([owner.get(int(g), -1) for g in gid])
-            cos_b = np.abs(np.einsum("ij,ij->i", behind["primitive_normals"].numpy(),
-                                     rays.numpy()[clear, 3:]))
+            behind = self.world.cast_rays(rays[clear], exclude_materials=("transparent",))
+            idx = behind["object_index"]
+            cos_b = np.abs(np.einsum("ij,ij->i", behind["normals"], rays[clear, 3:]))
             back = np.where((idx >= 0)[:, None], colours[idx] * (0.35 + 0.65 * cos_b[:, None]), BACKGROUND_RGB)
             lit[clear] = (1 - TRANSPARENT_TINT) * back + TRANSPARENT_TINT * colours[obj_index[clear]]
         return np.clip(lit * 255, 0, 255).astype(np.uint8)

@@ -77,7 +77,7 @@ class World:
         self.objects = objects
         self.seed = seed
         self._scene = None
-        self._geometry_owner: dict[int, int] = {}
+        self._geometry_owner = np.zeros(0, dtype=np.int64)
 
     def object(self, name: str) -> SimObject:
         for obj in self.objects:
@@ -94,23 +94,39 @@ class World:
         self.object(name).T_world_object = np.asarray(T_world_object, float).copy()
         self._scene = None
 
-    def raycasting_scene(self, exclude_materials: tuple[str, ...] = ()):
-        """(scene, geometry id -> object index) for ray casting in the world frame."""
-        if exclude_materials:
-            return self._build_scene(exclude_materials)
-        if self._scene is None:
-            self._scene, self._geometry_owner = self._build_scene(())
-        return self._scene, self._geometry_owner
+    def cast_rays(self, rays: np.ndarray, *, exclude_materials: tuple[str, ...] = ()) -> dict:
+        """Cast (N,6) rays (origin, unit direction; world frame) at the posed objects.
 
-    def _build_scene(self, exclude_materials):
+        Returns ``t_hit`` (m, inf on a miss), ``normals`` (N,3) and ``object_index``
+        (N,) into ``self.objects``, -1 on a miss. The full scene is cached until an
+        object moves; a scene without some materials is built for the call.
+        """
+        if exclude_materials:
+            scene, owner = self._build_scene(exclude_materials)
+        else:
+            if self._scene is None:
+                self._scene, self._geometry_owner = self._build_scene(())
+            scene, owner = self._scene, self._geometry_owner
+        hit = scene.cast_rays(o3d.core.Tensor(np.asarray(rays, np.float32)))
+        t = hit["t_hit"].numpy().astype(np.float64)
+        gid = hit["geometry_ids"].numpy().astype(np.int64)
+        index = np.full(len(gid), -1)
+        hits = np.isfinite(t)
+        index[hits] = owner[gid[hits]]
+        return {"t_hit": t, "normals": hit["primitive_normals"].numpy().astype(np.float64), "object_index": index}
+
+    def _build_scene(self, exclude_materials) -> tuple:
+        """(scene, geometry id -> object index array) of every object not made of an excluded material."""
         scene = o3d.t.geometry.RaycastingScene()
-        owner = {}
+        owner = []
         for index, obj in enumerate(self.objects):
             if obj.material in exclude_materials:
                 continue
             for part in obj.world_parts():
-                owner[scene.add_triangles(part_to_open3d(part))] = index
-        return scene, owner
+                if scene.add_triangles(part_to_open3d(part)) != len(owner):
+                    raise SceneError("open3d numbered ray-casting geometries out of order")
+                owner.append(index)
+        return scene, np.array(owner, dtype=np.int64)
 
     def signed_distance(self, points_world: np.ndarray, *, skip: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
         """Signed distance (m) to the nearest object and that object's index (-1: none).
