@@ -14,3 +14,19 @@ def sim_config():
     from config.loader import load_config, shipped_path
 
     return load_config(shipped_path("sim"))
+
+
+@pytest.fixture(scope="session")
+def ur5():
+    """The UR5 kinematic model with the URDF's own limits (tests may override with their own fixture)."""
+    from planning.kinematics import load_ur5
+
+    return load_ur5()
+
+
+@pytest.fixture(scope="session")
+def panda():
+    """The Panda kinematic model with the URDF's own limits."""
+    from planning.kinematics import load_panda
+
+    return load_panda()

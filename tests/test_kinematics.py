@@ -5,7 +5,7 @@ import pytest
 
 from core.errors import ConfigError, PlanningError, SafetyStop
 from core.transforms import make_T, rotation_angle
-from planning.kinematics import Box, load_panda, load_ur5, table_box
+from planning.kinematics import Box, load_ur5, table_box
 
 PI = np.pi
 UR5_HOME = np.array([0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0])  # tool down, in front
@@ -49,16 +49,6 @@ def panda_mdh_fk(q):
     for i in range(7):
         T = T @ _rx(alpha[i]) @ _tr(a[i], 0, 0) @ _rz(q[i]) @ _tr(0, 0, d[i])
     return T @ _tr(0, 0, 0.107)
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return load_ur5()
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return load_panda()
 
 
 def _random_q(model, rng, n):

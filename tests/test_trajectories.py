@@ -5,7 +5,7 @@ import pytest
 
 from core.errors import PlanningError, SafetyStop
 from core.transforms import make_T, rotation_angle
-from planning.kinematics import Box, load_panda, load_ur5, table_box
+from planning.kinematics import Box, load_ur5, table_box
 from planning.trajectories import (
     STREAM_DT,
     UR5_ACCELERATION_MAX,
@@ -21,16 +21,6 @@ UR5_HOME = np.array([0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0])
 PANDA_READY = np.array([0.0, -PI / 4, 0.0, -3 * PI / 4, 0.0, PI / 2, PI / 4])
 # Ruckig meets its limits to ~1e-12; the jerk is checked by finite differences.
 TOL = 1e-9
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return load_ur5()
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return load_panda()
 
 
 def _assert_within(q, dq, ddq, limits, dt):
