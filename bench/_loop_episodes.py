@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from drivers.ur5_guarded import ContactSample, GuardedMove
-from sim_fakes.tactile_feed import TactileFeedChannel
+from drivers.ur5.guarded import ContactSample, GuardedMove
+from sim_fakes.tactile.feed import TactileFeedChannel
 
 
 class FeedContact:

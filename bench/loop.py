@@ -52,7 +52,7 @@ def _start_feed(channel_name: str, lifetime_s: float) -> subprocess.Popen:
     """Spawn the feed (it takes seconds to build its SimCell); ``_feed_ready`` waits for it."""
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, PYTHONPATH=str(root))
-    return subprocess.Popen([sys.executable, "-m", "sim_fakes.tactile_feed", "--shm", channel_name,
+    return subprocess.Popen([sys.executable, "-m", "sim_fakes.tactile.feed", "--shm", channel_name,
                              "--lifetime-s", str(lifetime_s)], stdout=subprocess.PIPE, cwd=root, env=env)
 
 
@@ -77,10 +77,10 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
     from bench._loop_episodes import TouchEpisodes
     from controller.rt import PeriodicLoop
     from controller.rt_setup import disable_realtime, enable_realtime, prioritise_threads
-    from drivers.ur5_guarded import plan_line
-    from drivers.ur5_rtde import UR5RTDEArm
-    from sim_fakes.fake_ur_process import FakeURProcess
-    from sim_fakes.tactile_feed import CLEARANCE
+    from drivers.ur5.guarded import plan_line
+    from drivers.ur5.rtde import UR5RTDEArm
+    from sim_fakes.ur5.process import FakeURProcess
+    from sim_fakes.tactile.feed import CLEARANCE
 
     fake = FakeURProcess(args.host, lifetime_s=args.seconds + 120, rt_priority=70 if mode == "on" else 0).start()
     status = enable_realtime(RT_PRIORITY) if mode == "on" else None  # before connecting: threads inherit it
@@ -146,7 +146,7 @@ def main(argv: list[str]) -> int:
 
     blas = pin_blas_threads(1)
     from config.loader import load_config, shipped_path
-    from sim_fakes.tactile_feed import STOP, TactileFeedChannel
+    from sim_fakes.tactile.feed import STOP, TactileFeedChannel
 
     cfg = load_config(shipped_path("sim"))
     channel = TactileFeedChannel(create=True)

@@ -97,7 +97,7 @@ class UR5Config(Section):
     max_tcp_speed_m_s: PositiveFloat = 0.25
     max_contact_force_n: PositiveFloat = 15.0
     T_tool0_gripper: Pose = Pose(xyz=[0.0, 0.0, 0.0])
-    # Added with the RTDE driver (drivers/ur5_rtde.py, docs/ur5.md); defaults fit the seed cell.
+    # Added with the RTDE driver (drivers/ur5/rtde.py, docs/ur5.md); defaults fit the seed cell.
     # servoJ lookahead (s, UR range 0.03-0.2: the arm lags the stream by about this) and gain (100-2000).
     servo_lookahead_s: Annotated[float, Field(ge=0.03, le=0.2)] = 0.05
     servo_gain: Annotated[float, Field(ge=100, le=2000)] = 500.0

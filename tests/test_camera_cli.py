@@ -6,7 +6,7 @@ import yaml
 
 from config.loader import shipped_path
 from controller.cli import main
-from drivers.camera_recording import Recording
+from drivers.camera.recording import Recording
 
 
 @pytest.fixture(scope="module")

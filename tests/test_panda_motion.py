@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from core.errors import DeviceTimeout, SafetyStop
-from drivers.panda_motion import Busy, JointMotionGenerator
+from drivers.panda.motion import Busy, JointMotionGenerator
 from planning.trajectories import MotionLimits
-from sim_fakes.cell import PANDA_HOME
+from sim_fakes.world.cell import PANDA_HOME
 
 DT = 0.002
 

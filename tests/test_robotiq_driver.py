@@ -6,8 +6,8 @@ import pytest
 from core.errors import DeviceError, DeviceTimeout, SafetyStop
 from core.transforms import make_T
 from drivers.interfaces import ObjectDetection
-from drivers.robotiq import RobotiqGripper
-from sim_fakes.fake_robotiq import FakeRobotiq, world_touch_probe
+from drivers.gripper.robotiq import RobotiqGripper
+from sim_fakes.gripper.robotiq import FakeRobotiq, world_touch_probe
 
 
 @pytest.fixture()

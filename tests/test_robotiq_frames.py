@@ -5,9 +5,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drivers.interfaces import ObjectDetection
-from drivers.modbus_rtu import crc16, crc_ok, parse_read_response, read_request, with_crc, write_request
-from drivers.robotiq import RobotiqGripper, decode_status, position_to_width, scale_to_byte, width_to_position
-from sim_fakes.fake_robotiq import FakeRobotiq
+from drivers.gripper.modbus_rtu import crc16, crc_ok, parse_read_response, read_request, with_crc, write_request
+from drivers.gripper.robotiq import RobotiqGripper, decode_status, position_to_width, scale_to_byte, width_to_position
+from sim_fakes.gripper.robotiq import FakeRobotiq
 
 ACTIVATE = bytes.fromhex("09 10 03 E8 00 03 06 01 00 00 00 00 00 72 E1")
 RESET = bytes.fromhex("09 10 03 E8 00 03 06 00 00 00 00 00 00 73 30")

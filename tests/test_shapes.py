@@ -5,8 +5,8 @@ import open3d as o3d
 import pytest
 
 from core.errors import SceneError
-from sim_fakes.clutter_shapes import CLUTTER_PARAMS
-from sim_fakes.shapes import (CATEGORIES, CATEGORY_PARAMS, CLUTTER_KINDS, make_shape,
+from sim_fakes.world.clutter_shapes import CLUTTER_PARAMS
+from sim_fakes.world.shapes import (CATEGORIES, CATEGORY_PARAMS, CLUTTER_KINDS, make_shape,
                               part_to_open3d, part_volume, sample_surface, shape_volume,
                               signed_distance)
 

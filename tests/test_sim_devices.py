@@ -7,10 +7,10 @@ from config.hand_geometry import T_gripper_finger
 from core.errors import DeviceError, SafetyStop
 from drivers.interfaces import ObjectDetection, SafetyState
 from planning.kinematics import load_panda, load_ur5
-from sim_fakes.arms import SimArm
-from sim_fakes.cell import PANDA_HOME, UR5_HOME
-from sim_fakes.clock import SimClock
-from sim_fakes.gripper import SimGripper
+from sim_fakes.world.arms import SimArm
+from sim_fakes.world.cell import PANDA_HOME, UR5_HOME
+from sim_fakes.world.clock import SimClock
+from sim_fakes.world.gripper import SimGripper
 from tests.sim_helpers import box_object, world_with
 
 

@@ -9,14 +9,14 @@ import pytest
 
 from config.hand_geometry import T_gripper_finger, taxel_layout
 from core.transforms import from_xyz_rpy, make_T
-from drivers.xela import XelaCanSensor
+from drivers.tactile.xela.can import XelaCanSensor
 from perception.tactile.contacts import world_contacts
 from perception.tactile.normalise import normaliser_for
-from sim_fakes.clock import SimClock
-from sim_fakes.fake_xela import FakeXelaSlcan
-from sim_fakes.fingers import SimTactileSensor
-from sim_fakes.shapes import make_shape
-from sim_fakes.world import SimObject, World
+from sim_fakes.world.clock import SimClock
+from sim_fakes.tactile.xela import FakeXelaSlcan
+from sim_fakes.world.fingers import SimTactileSensor
+from sim_fakes.world.shapes import make_shape
+from sim_fakes.world.world import SimObject, World
 
 OPENING_M = 0.10
 PENETRATION_M = 0.001

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from drivers.interfaces import SafetyState
-from drivers.ur5_codes import SafetyMode, safety_state_of
+from drivers.ur5.codes import SafetyMode, safety_state_of
 from planning.kinematics import load_ur5
-from sim_fakes import rtde_wire as wire
-from sim_fakes.ur_controller_state import PROTECTIVE_STOP, UR5_HOME, FakeURController, _register_offset
-from sim_fakes.ur_dashboard import answer
-from sim_fakes.ur_motion import MotionFault, UR5Motion
-from sim_fakes.ur_script import DONE, READY, Cmd, ControlScript, Registers
+from sim_fakes.ur5 import rtde_wire as wire
+from sim_fakes.ur5.state import PROTECTIVE_STOP, UR5_HOME, FakeURController, _register_offset
+from sim_fakes.ur5.dashboard import answer
+from sim_fakes.ur5.motion import MotionFault, UR5Motion
+from sim_fakes.ur5.script import DONE, READY, Cmd, ControlScript, Registers
 
 
 def test_recipe_packs_and_unpacks_in_order():

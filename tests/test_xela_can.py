@@ -7,11 +7,11 @@ import pytest
 
 from config.hand_geometry import taxel_layout
 from core.errors import DeviceError
-from drivers.tactile_reader import FrameCounters
-from drivers.xela import TaxelAssembler, XelaCanSensor, decode_taxel_payload, taxel_index, xela_sensor
+from drivers.tactile.reader import FrameCounters
+from drivers.tactile.xela.can import TaxelAssembler, XelaCanSensor, decode_taxel_payload, taxel_index, xela_sensor
 from perception.tactile.normalise import normaliser_for
-from sim_fakes.fake_xela import FakeXelaSlcan, FakeXelaVirtual, taxel_payload
-from sim_fakes.force_sources import ScriptedPress
+from sim_fakes.tactile.xela import FakeXelaSlcan, FakeXelaVirtual, taxel_payload
+from sim_fakes.tactile.force_sources import ScriptedPress
 from tests.tactile_support import frame_after, frame_until
 
 

@@ -1,7 +1,7 @@
 """``cell camera``: record the viewer's camera to a directory, and check recordings.
 
 ``cell camera record --out DIR [--seconds S] [--config FILE] [--sim]`` writes the
-format described in ``drivers.camera_recording`` (docs/cameras.md). With ``--sim``
+format described in ``drivers.camera.recording`` (docs/cameras.md). With ``--sim``
 it records the simulated cell's camera, advancing simulated time one frame period
 per frame, with the Panda flange pose of every frame. Otherwise it opens the
 configured camera (default: the shipped cell.yaml) for S wall-clock seconds; the
@@ -13,10 +13,10 @@ from pathlib import Path
 
 from config.loader import load_config, shipped_path
 from core.errors import ConfigError
-from drivers.camera_factory import open_camera
-from drivers.camera_recording import Recording, RecordingWriter
-from drivers.camera_replay import describe_replay
-from drivers.camera_source import EndOfStream
+from drivers.camera.factory import open_camera
+from drivers.camera.recording import Recording, RecordingWriter
+from drivers.camera.replay import describe_replay
+from drivers.camera.source import EndOfStream
 
 
 def register(subparsers) -> None:
@@ -46,7 +46,7 @@ def cmd_record(args) -> int:
 
 def record_sim(config, out: Path, seconds: float, seed: int | None) -> tuple[int, int]:
     """Record the simulated camera: one frame per simulated period, with the Panda flange pose."""
-    from sim_fakes.cell import SimCell
+    from sim_fakes.world.cell import SimCell
 
     cam = config.camera
     n = max(1, round(seconds * cam.fps))

@@ -12,11 +12,11 @@ from dataclasses import asdict, dataclass, field
 from config.loader import load_config, shipped_path
 from config.schema import CellConfig
 from core.errors import DeviceError
-from drivers.camera_inventory import camera_findings
-from drivers.inventory_types import Finding
-from drivers.network_inventory import network_findings
-from drivers.serial_inventory import SerialPort, list_serial_ports, serial_findings
-from drivers.usb_inventory import UsbAdapter, list_usb_devices, usb_findings
+from drivers.inventory.camera import camera_findings
+from drivers.inventory.types import Finding
+from drivers.inventory.network import network_findings
+from drivers.inventory.serial_ports import SerialPort, list_serial_ports, serial_findings
+from drivers.inventory.usb import UsbAdapter, list_usb_devices, usb_findings
 
 
 @dataclass

@@ -1,0 +1,114 @@
+"""Start, drive and stop a fake UR controller process (tests, benchmarks, demos).
+
+The process exits by itself: ``--lifetime-s`` and ``--exit-with-parent`` are always
+passed, and ``stop()`` sends SIGTERM, then SIGKILL after a grace period.
+Waiting is by polling the fault port's ``state`` against a deadline, never by sleeping
+a guessed time.
+"""
+
+import json
+import os
+import select
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from sim_fakes.ur5.controller import FAULT_PORT
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+class FakeURProcess:
+    """One ``python -m sim_fakes.ur5.controller`` bound to ``host`` (127.0.0.N)."""
+
+    def __init__(self, host: str, *, lifetime_s: float = 120.0, pstop_unlock_delay_s: float = 0.2,
+                 mute: bool = False, rt_priority: int = 0, fault_port: int = FAULT_PORT):
+        self.host, self.fault_port = host, fault_port
+        self.args = ["--host", host, "--fault-port", str(fault_port), "--lifetime-s", str(lifetime_s),
+                     "--pstop-unlock-delay-s", str(pstop_unlock_delay_s), "--exit-with-parent"]
+        if mute:
+            self.args.append("--mute")
+        if rt_priority:
+            self.args += ["--rt-priority", str(rt_priority)]
+        self.proc: subprocess.Popen | None = None
+        self.log_path = Path(tempfile.gettempdir()) / f"fake_ur_{host}_{os.getpid()}.log"
+
+    def start(self, timeout_s: float = 15.0) -> "FakeURProcess":
+        """Spawn the process and wait for its ``ready`` line."""
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONUNBUFFERED="1")
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
+        log = open(self.log_path, "w")
+        self.proc = subprocess.Popen([sys.executable, "-m", "sim_fakes.ur5.controller", *self.args],
+                                     stdout=subprocess.PIPE, stderr=log, cwd=REPO_ROOT, env=env)
+        log.close()
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.proc.stdout], [], [], 0.1)
+            if ready:
+                line = self.proc.stdout.readline().decode().strip()
+                if line == "ready":
+                    return self
+                if not line and self.proc.poll() is not None:
+                    break
+        self.stop()
+        raise RuntimeError(f"fake UR controller on {self.host} did not start within {timeout_s} s; "
+                           f"see {self.log_path}: {self.log_tail()}")
+
+    def command(self, line: str, timeout_s: float = 2.0) -> str:
+        """One fault-port request, e.g. ``drop 0.5``; returns the reply line."""
+        with socket.create_connection((self.host, self.fault_port), timeout=timeout_s) as s:
+            s.sendall(line.encode() + b"\n")
+            reply = b""
+            while not reply.endswith(b"\n"):
+                chunk = s.recv(65536)
+                if not chunk:
+                    break
+                reply += chunk
+        text = reply.decode().strip()
+        if text.startswith("error"):
+            raise RuntimeError(f"fake UR controller refused {line!r}: {text}")
+        return text
+
+    def state(self) -> dict:
+        return json.loads(self.command("state"))
+
+    def wait_for(self, predicate, timeout_s: float, what: str) -> dict:
+        """Poll ``state`` until ``predicate(state)`` holds; AssertionError naming ``what`` on timeout."""
+        deadline = time.monotonic() + timeout_s
+        state = self.state()
+        while not predicate(state):
+            if time.monotonic() > deadline:
+                raise AssertionError(f"fake UR controller: {what} not reached within {timeout_s} s; last state "
+                                     f"{ {k: state[k] for k in ('motion', 'safety_mode', 'runtime_state', 'events')} }")
+            select.select([], [], [], 0.005)  # pace the polling, not a synchronisation
+            state = self.state()
+        return state
+
+    def log_tail(self, n: int = 2000) -> str:
+        try:
+            return self.log_path.read_text()[-n:]
+        except OSError:
+            return ""
+
+    def stop(self, timeout_s: float = 3.0) -> None:
+        if self.proc is None:
+            return
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout_s)
+        if self.proc.stdout:
+            self.proc.stdout.close()
+        self.proc = None
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
