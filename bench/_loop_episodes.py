@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from drivers.ur5.guarded import ContactSample, GuardedMove
-from sim_fakes.tactile.feed import TactileFeedChannel
+from drivers.ur5 import ContactSample, GuardedMove
+from sim_fakes.tactile import TactileFeedChannel
 
 
 class FeedContact:

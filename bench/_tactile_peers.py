@@ -107,10 +107,8 @@ class _OnsetRecorder:
 
 def run_peers(plan: PeerPlan, conn, t0) -> None:
     """Child entry point: start the fakes, send their ports, serve until told to stop."""
-    from sim_fakes.tactile.contactile import FakeContactile
-    from sim_fakes.gripper.robotiq import FakeRobotiq
-    from sim_fakes.tactile.xela import FakeXelaSlcan
-    from sim_fakes.tactile.xela_server import FakeXelaServer
+    from sim_fakes.gripper import FakeRobotiq
+    from sim_fakes.tactile import FakeContactile, FakeXelaServer, FakeXelaSlcan
 
     log = PeerLog()
     log.scheduling = set_process_priority(plan.rt_priority)
@@ -156,9 +154,8 @@ def robotiq_latency(config, port: str, polls: int = 200) -> dict:
     """Status-poll round trip (ms) through pymodbus and through raw pyserial, same fake slave."""
     import serial
 
+    from drivers.gripper import RobotiqGripper, parse_read_response, read_request, read_response_length
     from drivers.gripper import tables as R
-    from drivers.gripper.modbus_rtu import parse_read_response, read_request, read_response_length
-    from drivers.gripper.robotiq import RobotiqGripper
 
     def stats(samples):
         samples = np.sort(np.asarray(samples) * 1e3)

@@ -77,10 +77,9 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
     from bench._loop_episodes import TouchEpisodes
     from controller.rt import PeriodicLoop
     from controller.rt_setup import disable_realtime, enable_realtime, prioritise_threads
-    from drivers.ur5.guarded import plan_line
-    from drivers.ur5.rtde import UR5RTDEArm
-    from sim_fakes.ur5.process import FakeURProcess
-    from sim_fakes.tactile.feed import CLEARANCE
+    from drivers.ur5 import UR5RTDEArm, plan_line
+    from sim_fakes.tactile import CLEARANCE
+    from sim_fakes.ur5 import FakeURProcess
 
     fake = FakeURProcess(args.host, lifetime_s=args.seconds + 120, rt_priority=70 if mode == "on" else 0).start()
     status = enable_realtime(RT_PRIORITY) if mode == "on" else None  # before connecting: threads inherit it
@@ -146,7 +145,7 @@ def main(argv: list[str]) -> int:
 
     blas = pin_blas_threads(1)
     from config.loader import load_config, shipped_path
-    from sim_fakes.tactile.feed import STOP, TactileFeedChannel
+    from sim_fakes.tactile import STOP, TactileFeedChannel
 
     cfg = load_config(shipped_path("sim"))
     channel = TactileFeedChannel(create=True)

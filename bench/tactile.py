@@ -24,9 +24,7 @@ import numpy as np
 
 from bench._tactile_peers import PeerPlan, pressed_taxels, robotiq_latency, run_peers, set_process_priority
 from config.loader import load_config, shipped_path
-from drivers.tactile.contactile.sensor import ContactileSensor
-from drivers.tactile.xela.can import XelaCanSensor
-from drivers.tactile.xela.server import XelaServerSensor
+from drivers.tactile import ContactileSensor, XelaCanSensor, XelaServerSensor
 from perception.tactile.normalise import normaliser_for
 
 

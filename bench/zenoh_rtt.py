@@ -15,10 +15,9 @@ import numpy as np
 import zenoh
 
 from core.errors import DeviceTimeout
-from drivers.panda.keys import key
-from drivers.panda.messages import decode_state
+from drivers.panda import decode_state, key
 from drivers.zenoh_config import peer_config
-from sim_fakes.panda.bridge_process import SimBridgeProcess
+from sim_fakes.panda import SimBridgeProcess
 
 WARMUP = 50  # first queries pay for route set-up
 BRIDGE_START_TIMEOUT_S = 30.0

@@ -19,10 +19,10 @@ from controller.safety_limits import panda_safety_limits, ur5_safety_limits
 from controller.touch import guarded_touch
 from core.errors import CellError, SceneError
 from core.transforms import apply, invert, look_at, make_T
-from drivers.camera.factory import open_camera
+from drivers.camera import open_camera
 from perception.cloud import depth_to_cloud
 from perception.tactile.contacts import Contacts, world_contacts
-from sim_fakes.world.cell import SimCell
+from sim_fakes.world import SimCell
 
 VIEW_RADIUS_M = 0.55  # hemisphere radius around the target (DESIGN.md)
 VIEW_ELEVATIONS_DEG = (55.0, 65.0, 45.0, 75.0)

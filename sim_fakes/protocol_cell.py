@@ -13,11 +13,9 @@ cell's configuration with ports and transports pointing at the fakes.
 
 from config.hand_geometry import T_gripper_finger
 from config.schema import CellConfig
-from sim_fakes.tactile.contactile import FakeContactile
-from sim_fakes.gripper.robotiq import FakeRobotiq, world_touch_probe
-from sim_fakes.tactile.xela import FakeXelaSlcan
-from sim_fakes.tactile.xela_server import FakeXelaServer
-from sim_fakes.world.fingers import SimTactileSensor
+from sim_fakes.gripper import FakeRobotiq, world_touch_probe
+from sim_fakes.tactile import FakeContactile, FakeXelaServer, FakeXelaSlcan
+from sim_fakes.world import SimTactileSensor
 
 
 class ProtocolCell:

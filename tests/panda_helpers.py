@@ -4,8 +4,8 @@ import contextlib
 import threading
 import time
 
-from drivers.panda.client import PandaZenoh
-from sim_fakes.panda.bridge_process import SimBridgeProcess
+from drivers.panda import PandaZenoh
+from sim_fakes.panda import SimBridgeProcess
 
 # Generous: a bridge process imports pinocchio and opens Zenoh in ~1.5 s, slower on a busy machine.
 CONNECT_TIMEOUT_S = 30.0

@@ -2,8 +2,7 @@
 
 import numpy as np
 
-from sim_fakes.world.shapes import make_shape
-from sim_fakes.world.world import SimObject, World, table_object
+from sim_fakes.world import SimObject, World, make_shape, table_object
 
 
 def box_object(name, size, centre_xy, *, material="opaque", role="clutter", colour=(0.8, 0.2, 0.2)) -> SimObject:

@@ -6,7 +6,7 @@ import yaml
 
 from config.loader import shipped_path
 from controller.cli import main
-from drivers.camera.recording import Recording
+from drivers.camera import Recording
 
 
 @pytest.fixture(scope="module")

@@ -14,10 +14,17 @@ import pytest
 
 from config.schema import Intrinsics
 from core.errors import ConfigError, DeviceError
-from drivers.camera.azure_kinect import azure_kinect_camera, azure_kinect_preflight, azure_settings
-from drivers.inventory.camera import camera_findings
-from drivers.camera.k4a import K4aCalibrationStruct, parse_calibration, read_calibration
-from drivers.camera.realsense import realsense_camera, realsense_settings
+from drivers.camera import (
+    K4aCalibrationStruct,
+    azure_kinect_camera,
+    azure_kinect_preflight,
+    azure_settings,
+    parse_calibration,
+    read_calibration,
+    realsense_camera,
+    realsense_settings,
+)
+from drivers.inventory import camera_findings
 
 DEPTH, COLOUR = SimpleNamespace(idVendor=0x045E, idProduct=0x097C, bus=2, address=5), \
     SimpleNamespace(idVendor=0x045E, idProduct=0x097D, bus=2, address=6)

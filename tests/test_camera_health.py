@@ -5,7 +5,7 @@ import pytest
 
 from config.schema import Intrinsics
 from core.errors import ConfigError, DeviceError
-from drivers.camera.health import CameraHealthMonitor, FrameRateMeter, HealthLimits, check_frame, depth_problem
+from drivers.camera import CameraHealthMonitor, FrameRateMeter, HealthLimits, check_frame, depth_problem
 
 GOOD = np.full((4, 5), 800, np.uint16)
 PERIOD_30HZ = 33_333_333

@@ -17,10 +17,17 @@ import pytest
 
 from config.schema import Intrinsics
 from core.errors import ConfigError, DeviceError, DeviceTimeout
-from drivers.camera.process import CameraProcessDied, ProcessCamera
-from drivers.camera.recording import RecordingSource, RecordingWriter
-from drivers.camera.source import EndOfStream, SourceFrame, SourceInfo
-from drivers.camera.worker import camera_process_main, describe_exit
+from drivers.camera import (
+    CameraProcessDied,
+    EndOfStream,
+    ProcessCamera,
+    RecordingSource,
+    RecordingWriter,
+    SourceFrame,
+    SourceInfo,
+    camera_process_main,
+    describe_exit,
+)
 from drivers.interfaces import RGBDFrame
 
 INTR = Intrinsics(width=32, height=24, fx=30.0, fy=30.0, cx=16.0, cy=12.0)

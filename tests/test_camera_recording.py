@@ -8,8 +8,7 @@ import pytest
 
 from config.schema import Intrinsics
 from core.errors import ConfigError, DeviceError
-from drivers.camera.recording import INDEX, CorruptRecording, Recording, RecordingSource, RecordingWriter
-from drivers.camera.source import EndOfStream
+from drivers.camera import INDEX, CorruptRecording, EndOfStream, Recording, RecordingSource, RecordingWriter
 from drivers.interfaces import RGBDFrame
 
 INTR = Intrinsics(width=16, height=12, fx=20.0, fy=21.0, cx=8.0, cy=6.0, distortion=[0.1, -0.01, 0.0, 0.0, 0.001])

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from drivers.camera.registration import ColourToDepth
+from drivers.camera import ColourToDepth
 
 K = np.array([[100.0, 0, 8.0], [0, 100.0, 6.0], [0, 0, 1]])
 NO_LENS = np.zeros(8)

@@ -7,13 +7,8 @@ import pytest
 from config.schema import Intrinsics
 from core.errors import ConfigError, DeviceError
 from core.transforms import look_at
-from drivers.camera.factory import open_camera
-from drivers.camera.process import ProcessCamera
-from drivers.camera.recording import RecordingWriter
-from drivers.camera.replay import ReplayCamera
-from drivers.camera.source import EndOfStream
-from sim_fakes.world.camera import SimCamera
-from sim_fakes.world.clock import SimClock
+from drivers.camera import EndOfStream, ProcessCamera, RecordingWriter, ReplayCamera, open_camera
+from sim_fakes.world import SimCamera, SimClock
 from tests.sim_helpers import box_object, world_with
 
 SMALL = Intrinsics(width=80, height=60, fx=63.0, fy=63.0, cx=40.0, cy=30.0)

@@ -6,10 +6,9 @@ import pytest
 
 from config.hand_geometry import taxel_layout
 from core.errors import ConfigError, DeviceError, DeviceTimeout
-from drivers.tactile.contactile.sensor import ContactileSensor
+from drivers.tactile import ContactileSensor
 from perception.tactile.normalise import normaliser_for
-from sim_fakes.tactile.contactile import FakeContactile
-from sim_fakes.tactile.force_sources import ScriptedPress
+from sim_fakes.tactile import FakeContactile, ScriptedPress
 from tests.tactile_support import frame_after, frame_until
 
 

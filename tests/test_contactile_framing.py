@@ -4,9 +4,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from drivers.tactile import FrameParser, payload_checksum
 from drivers.tactile.contactile import tables as T
-from drivers.tactile.contactile.framing import FrameParser, payload_checksum
-from sim_fakes.tactile.contactile import encode_frame
+from sim_fakes.tactile import encode_frame
 
 # seq 1, t 1000 us, 1000 Hz, one sensor (id 0, one pillar: Fx = 1.0 N), status 0, bias count 0.
 # Checksum = sum of the 31 payload bytes = 0x0298, little-endian.

@@ -9,7 +9,7 @@ import usb.core
 from config.loader import load_config, shipped_path
 from controller.cli import main
 from controller.commands.doctor import run_doctor
-from sim_fakes.inventory.usb import FakeUsbDevice, fake_usb_find
+from sim_fakes.inventory import FakeUsbDevice, fake_usb_find
 
 FTDI = (0x0403, 0x6015)
 

@@ -12,11 +12,10 @@ import zenoh
 from bench.zenoh_rtt import measure_state_rtt
 from core.errors import DeviceError, DeviceTimeout, SafetyStop
 from drivers.interfaces import SafetyState
-from drivers.panda.keys import command_key, supervisor_key
-from drivers.panda.messages import encode_request
+from drivers.panda import command_key, encode_request, supervisor_key
 from drivers.zenoh_config import peer_config
 from planning.kinematics import load_panda
-from sim_fakes.world.cell import PANDA_HOME
+from sim_fakes.world import PANDA_HOME
 from tests.panda_helpers import InThread, bridge_and_client
 
 

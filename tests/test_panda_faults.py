@@ -12,9 +12,9 @@ import pytest
 from bench.zenoh_rtt import measure_state_rtt
 from core.errors import DeviceError, DeviceTimeout
 from drivers.interfaces import SafetyState
-from drivers.panda.libfranka_backend import INSTALL_HINT, LibfrankaBackend
+from drivers.panda import INSTALL_HINT, LibfrankaBackend
 from planning.trajectories import MotionLimits
-from sim_fakes.panda.bridge_process import ROOT, SimBridgeProcess, free_tcp_endpoint
+from sim_fakes.panda import ROOT, SimBridgeProcess, free_tcp_endpoint
 from tests.panda_helpers import InThread, bridge_and_client, client_for
 
 DETECTION_LIMIT_S = 1.0

@@ -6,11 +6,27 @@ import numpy as np
 import pytest
 
 from core.transforms import from_xyz_rpy, make_T
-from drivers.panda.keys import ERROR_NAMES, KEYS, MODE_CODES, STATE_LAYOUT, command_key, key
-from drivers.panda.libfranka_state import column_major_4x4, state_from_robot_state
-from drivers.panda.messages import (STATE_STRUCT, BadRequest, PandaState, decode_capture, decode_servo,
-                                    decode_state, encode_capture, encode_servo, encode_state, error_mask,
-                                    parse_request)
+from drivers.panda import (
+    ERROR_NAMES,
+    KEYS,
+    MODE_CODES,
+    STATE_LAYOUT,
+    STATE_STRUCT,
+    BadRequest,
+    PandaState,
+    column_major_4x4,
+    command_key,
+    decode_capture,
+    decode_servo,
+    decode_state,
+    encode_capture,
+    encode_servo,
+    encode_state,
+    error_mask,
+    key,
+    parse_request,
+    state_from_robot_state,
+)
 
 
 def _state(**over) -> PandaState:

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from core.errors import DeviceTimeout, SafetyStop
-from drivers.panda.motion import Busy, JointMotionGenerator
+from drivers.panda import Busy, JointMotionGenerator
 from planning.trajectories import MotionLimits
-from sim_fakes.world.cell import PANDA_HOME
+from sim_fakes.world import PANDA_HOME
 
 DT = 0.002
 

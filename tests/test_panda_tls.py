@@ -11,7 +11,7 @@ import pytest
 import zenoh
 
 from drivers.zenoh_config import TlsFiles, peer_config
-from sim_fakes.panda.bridge_process import free_tcp_endpoint
+from sim_fakes.panda import free_tcp_endpoint
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command")
 

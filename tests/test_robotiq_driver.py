@@ -5,9 +5,9 @@ import pytest
 
 from core.errors import DeviceError, DeviceTimeout, SafetyStop
 from core.transforms import make_T
+from drivers.gripper import RobotiqGripper
 from drivers.interfaces import ObjectDetection
-from drivers.gripper.robotiq import RobotiqGripper
-from sim_fakes.gripper.robotiq import FakeRobotiq, world_touch_probe
+from sim_fakes.gripper import FakeRobotiq, world_touch_probe
 
 
 @pytest.fixture()

@@ -4,10 +4,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from drivers.gripper import (
+    RobotiqGripper,
+    crc16,
+    crc_ok,
+    decode_status,
+    parse_read_response,
+    position_to_width,
+    read_request,
+    scale_to_byte,
+    width_to_position,
+    with_crc,
+    write_request,
+)
 from drivers.interfaces import ObjectDetection
-from drivers.gripper.modbus_rtu import crc16, crc_ok, parse_read_response, read_request, with_crc, write_request
-from drivers.gripper.robotiq import RobotiqGripper, decode_status, position_to_width, scale_to_byte, width_to_position
-from sim_fakes.gripper.robotiq import FakeRobotiq
+from sim_fakes.gripper import FakeRobotiq
 
 ACTIVATE = bytes.fromhex("09 10 03 E8 00 03 06 01 00 00 00 00 00 72 E1")
 RESET = bytes.fromhex("09 10 03 E8 00 03 06 00 00 00 00 00 00 73 30")

@@ -9,7 +9,7 @@ from controller.safety_limits import panda_safety_limits, ur5_safety_limits
 from core.errors import SafetyStop
 from drivers.interfaces import Arm, JointState, SafetyState, ToolPose
 from planning.kinematics import load_panda, load_ur5
-from sim_fakes.world.cell import PANDA_HOME, UR5_HOME
+from sim_fakes.world import PANDA_HOME, UR5_HOME
 
 
 class RecordingArm(Arm):

@@ -5,10 +5,18 @@ import open3d as o3d
 import pytest
 
 from core.errors import SceneError
-from sim_fakes.world.clutter_shapes import CLUTTER_PARAMS
-from sim_fakes.world.shapes import (CATEGORIES, CATEGORY_PARAMS, CLUTTER_KINDS, make_shape,
-                              part_to_open3d, part_volume, sample_surface, shape_volume,
-                              signed_distance)
+from sim_fakes.world import (
+    CATEGORIES,
+    CATEGORY_PARAMS,
+    CLUTTER_KINDS,
+    CLUTTER_PARAMS,
+    make_shape,
+    part_to_open3d,
+    part_volume,
+    sample_surface,
+    shape_volume,
+    signed_distance,
+)
 
 ALL_KINDS = CATEGORIES + CLUTTER_KINDS
 TABLES = {**CATEGORY_PARAMS, **CLUTTER_PARAMS}

@@ -5,8 +5,7 @@ import pytest
 
 from core.transforms import look_at
 from perception.cloud import depth_to_cloud
-from sim_fakes.world.camera import SEMANTIC_CLASSES, SimCamera
-from sim_fakes.world.clock import SimClock
+from sim_fakes.world import SEMANTIC_CLASSES, SimCamera, SimClock
 from tests.sim_helpers import box_object, world_with
 
 BOX = (0.2, 0.2, 0.1)

@@ -7,10 +7,7 @@ from config.hand_geometry import T_gripper_finger
 from core.errors import DeviceError, SafetyStop
 from drivers.interfaces import ObjectDetection, SafetyState
 from planning.kinematics import load_panda, load_ur5
-from sim_fakes.world.arms import SimArm
-from sim_fakes.world.cell import PANDA_HOME, UR5_HOME
-from sim_fakes.world.clock import SimClock
-from sim_fakes.world.gripper import SimGripper
+from sim_fakes.world import PANDA_HOME, UR5_HOME, SimArm, SimClock, SimGripper
 from tests.sim_helpers import box_object, world_with
 
 

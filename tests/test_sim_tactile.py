@@ -5,8 +5,7 @@ import pytest
 
 from config.hand_geometry import taxel_layout
 from core.transforms import apply, make_T
-from sim_fakes.world.clock import SimClock
-from sim_fakes.world.fingers import SimTactileSensor
+from sim_fakes.world import SimClock, SimTactileSensor
 from tests.sim_helpers import box_object, world_with
 
 BOX = (0.10, 0.10, 0.10)  # stands on the table, x and y in [-0.05, 0.05], top at z = 0.10

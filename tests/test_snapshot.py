@@ -8,8 +8,7 @@ import open3d as o3d
 import pytest
 
 from controller.cli import main
-from sim_fakes.world.scene import generate_scene
-from sim_fakes.world.world import World
+from sim_fakes.world import World, generate_scene
 
 FILES = ("colour.png", "depth.png", "cloud.ply", "contacts.ply", "scene.json", "topview.png", "instance_mask.png")
 

@@ -9,14 +9,11 @@ import pytest
 
 from config.hand_geometry import T_gripper_finger, taxel_layout
 from core.transforms import from_xyz_rpy, make_T
-from drivers.tactile.xela.can import XelaCanSensor
+from drivers.tactile import XelaCanSensor
 from perception.tactile.contacts import world_contacts
 from perception.tactile.normalise import normaliser_for
-from sim_fakes.world.clock import SimClock
-from sim_fakes.tactile.xela import FakeXelaSlcan
-from sim_fakes.world.fingers import SimTactileSensor
-from sim_fakes.world.shapes import make_shape
-from sim_fakes.world.world import SimObject, World
+from sim_fakes.tactile import FakeXelaSlcan
+from sim_fakes.world import SimClock, SimObject, SimTactileSensor, World, make_shape
 
 OPENING_M = 0.10
 PENETRATION_M = 0.001

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from core.errors import DeviceError, DeviceTimeout
-from drivers.tactile.reader import FrameCounters, RawSample, TactileReader
+from drivers.tactile import FrameCounters, RawSample, TactileReader
 
 N = 4
 

@@ -7,14 +7,12 @@ import numpy as np
 import pytest
 
 from core.transforms import make_T
-from drivers.tactile.contactile.sensor import ContactileSensor
+from drivers.gripper import RobotiqGripper
 from drivers.interfaces import ObjectDetection
-from drivers.gripper.robotiq import RobotiqGripper
-from drivers.tactile.xela.can import xela_sensor
+from drivers.tactile import ContactileSensor, xela_sensor
 from perception.tactile.normalise import normaliser_for
 from sim_fakes.protocol_cell import ProtocolCell
-from sim_fakes.world.shapes import make_shape
-from sim_fakes.world.world import SimObject
+from sim_fakes.world import SimObject, make_shape
 
 BOX_WIDTH_M = 0.040
 OFFSET_M = 0.0005  # towards the left finger: it touches first and is 2 x 0.5 mm deep when the right one arrives
@@ -22,7 +20,7 @@ OFFSET_M = 0.0005  # towards the left finger: it touches first and is 2 x 0.5 mm
 
 @pytest.fixture()
 def cell(sim_config):
-    from sim_fakes.world.cell import SimCell
+    from sim_fakes.world import SimCell
 
     config = sim_config.model_copy(deep=True)
     for s in config.tactile:

@@ -8,8 +8,7 @@ import pytest
 
 from core.errors import DeviceError, DeviceTimeout
 from drivers.interfaces import SafetyState
-from drivers.ur5.deadline import call_with_deadline
-from drivers.ur5.rtde import UR5RTDEArm
+from drivers.ur5 import UR5RTDEArm, call_with_deadline
 from tests.ur5_support import fake_controller, ur5_config
 
 NOBODY = "127.0.0.5"  # nothing listens here

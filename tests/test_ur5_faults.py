@@ -8,7 +8,7 @@ import pytest
 
 from core.errors import DeviceError, SafetyStop
 from drivers.interfaces import SafetyState
-from drivers.ur5.link import LinkLost
+from drivers.ur5 import LinkLost
 from tests.ur5_support import connected_arm, fake_controller, stream_until, ur5_config, wait_until
 
 HOST = "127.0.0.4"

@@ -8,8 +8,8 @@ import pytest
 
 from core.errors import SafetyStop
 from drivers.interfaces import SafetyState
-from sim_fakes.world.cell import SimCell
-from sim_fakes.ur5.world_mirror import TactileContact, mirror_joints
+from sim_fakes.ur5 import TactileContact, mirror_joints
+from sim_fakes.world import SimCell
 from tests.ur5_support import connected_arm, fake_controller, ur5_config
 
 HOST = "127.0.0.3"

@@ -7,13 +7,11 @@ import numpy as np
 import pytest
 
 from drivers.interfaces import SafetyState
-from drivers.ur5.codes import SafetyMode, safety_state_of
+from drivers.ur5 import SafetyMode, safety_state_of
 from planning.kinematics import load_ur5
+from sim_fakes.ur5 import DONE, READY, Cmd, ControlScript, MotionFault, Registers, UR5Motion, answer
 from sim_fakes.ur5 import rtde_wire as wire
 from sim_fakes.ur5.state import PROTECTIVE_STOP, UR5_HOME, FakeURController, _register_offset
-from sim_fakes.ur5.dashboard import answer
-from sim_fakes.ur5.motion import MotionFault, UR5Motion
-from sim_fakes.ur5.script import DONE, READY, Cmd, ControlScript, Registers
 
 
 def test_recipe_packs_and_unpacks_in_order():

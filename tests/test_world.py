@@ -5,8 +5,7 @@ import pytest
 
 from core.errors import SceneError
 from core.transforms import apply
-from sim_fakes.world.scene import CLEARANCE_M, generate_scene
-from sim_fakes.world.shapes import sample_surface
+from sim_fakes.world import CLEARANCE_M, generate_scene, sample_surface
 
 
 @pytest.fixture(scope="module")

@@ -7,11 +7,9 @@ import pytest
 
 from config.hand_geometry import taxel_layout
 from core.errors import DeviceError
-from drivers.tactile.reader import FrameCounters
-from drivers.tactile.xela.can import TaxelAssembler, XelaCanSensor, decode_taxel_payload, taxel_index, xela_sensor
+from drivers.tactile import FrameCounters, TaxelAssembler, XelaCanSensor, decode_taxel_payload, taxel_index, xela_sensor
 from perception.tactile.normalise import normaliser_for
-from sim_fakes.tactile.xela import FakeXelaSlcan, FakeXelaVirtual, taxel_payload
-from sim_fakes.tactile.force_sources import ScriptedPress
+from sim_fakes.tactile import FakeXelaSlcan, FakeXelaVirtual, ScriptedPress, taxel_payload
 from tests.tactile_support import frame_after, frame_until
 
 

@@ -8,10 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivers.tactile.xela.can import XelaCanSensor, decode_taxel_payload
-from drivers.tactile.xela.server import parse_server_message
+from drivers.tactile import XelaCanSensor, decode_taxel_payload, parse_server_message
 from perception.tactile.normalise import normaliser_for
-from sim_fakes.tactile.xela import taxel_payload
+from sim_fakes.tactile import taxel_payload
 
 FUZZ = settings(derandomize=True, max_examples=150, deadline=None)
 JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),

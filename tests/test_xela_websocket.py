@@ -2,17 +2,14 @@
 
 import json
 
-
 import numpy as np
 import pytest
 
 from config.hand_geometry import taxel_layout
 from core.errors import DeviceError
-from drivers.tactile.xela.can import xela_sensor
-from drivers.tactile.xela.server import XelaServerSensor, parse_server_message
+from drivers.tactile import XelaServerSensor, parse_server_message, xela_sensor
 from perception.tactile.normalise import normaliser_for
-from sim_fakes.tactile.xela_server import FakeXelaServer
-from sim_fakes.tactile.force_sources import ScriptedPress
+from sim_fakes.tactile import FakeXelaServer, ScriptedPress
 from tests.tactile_support import frame_after, frame_until
 
 

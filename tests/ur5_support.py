@@ -7,8 +7,8 @@ ur_rtde skips its remote-control check for them through FLAG_DISABLE_REMOTE_CONT
 import time
 from contextlib import contextmanager
 
-from drivers.ur5.rtde import UR5RTDEArm
-from sim_fakes.ur5.process import FakeURProcess
+from drivers.ur5 import UR5RTDEArm
+from sim_fakes.ur5 import FakeURProcess
 
 # Short enough for tests, long enough for a loaded 2-core machine. Watchdog and liveness are slower
 # than the cell's (10 Hz, 50 ms): tests run without real-time scheduling next to other work, where a

@@ -33,7 +33,7 @@ def register(subparsers) -> None:
 
 
 def cmd_bridge_panda(args) -> int:
-    from drivers.panda.bridge import PandaBridge
+    from drivers.panda import PandaBridge
 
     config = load_config(args.config or shipped_path("sim" if args.backend == "sim" else "cell"))
     panda = config.panda
@@ -52,7 +52,7 @@ def cmd_bridge_panda(args) -> int:
 
 
 def _options(args, panda, rate: float):
-    from drivers.panda.bridge import BridgeOptions
+    from drivers.panda import BridgeOptions
     from drivers.zenoh_config import TlsFiles
 
     return BridgeOptions(endpoint=args.endpoint or panda.bridge_endpoint,
@@ -71,11 +71,11 @@ def _backend(args, config):
     model = load_panda(q_min=lim.q_min, q_max=lim.q_max, dq_max=lim.dq_max)
     limits = MotionLimits(lim.dq_max, lim.ddq_max, lim.dddq_max, lim.q_min, lim.q_max, model.joint_names)
     if args.backend == "sim":
-        from sim_fakes.panda.sim_backend import SimPandaBackend
+        from sim_fakes.panda import SimPandaBackend
 
         return SimPandaBackend(config, limits, servo_timeout_s=config.panda.servo_timeout_s,
                                camera=args.camera), model
-    from drivers.panda.libfranka_backend import LibfrankaBackend
+    from drivers.panda import LibfrankaBackend
 
     return LibfrankaBackend(args.robot_ip or config.panda.robot_ip, limits,
                             servo_timeout_s=config.panda.servo_timeout_s, realtime=not args.no_realtime), model

@@ -13,10 +13,7 @@ from pathlib import Path
 
 from config.loader import load_config, shipped_path
 from core.errors import ConfigError
-from drivers.camera.factory import open_camera
-from drivers.camera.recording import Recording, RecordingWriter
-from drivers.camera.replay import describe_replay
-from drivers.camera.source import EndOfStream
+from drivers.camera import EndOfStream, Recording, RecordingWriter, describe_replay, open_camera
 
 
 def register(subparsers) -> None:
@@ -46,7 +43,7 @@ def cmd_record(args) -> int:
 
 def record_sim(config, out: Path, seconds: float, seed: int | None) -> tuple[int, int]:
     """Record the simulated camera: one frame per simulated period, with the Panda flange pose."""
-    from sim_fakes.world.cell import SimCell
+    from sim_fakes.world import SimCell
 
     cam = config.camera
     n = max(1, round(seconds * cam.fps))

@@ -12,11 +12,17 @@ from dataclasses import asdict, dataclass, field
 from config.loader import load_config, shipped_path
 from config.schema import CellConfig
 from core.errors import DeviceError
-from drivers.inventory.camera import camera_findings
-from drivers.inventory.types import Finding
-from drivers.inventory.network import network_findings
-from drivers.inventory.serial_ports import SerialPort, list_serial_ports, serial_findings
-from drivers.inventory.usb import UsbAdapter, list_usb_devices, usb_findings
+from drivers.inventory import (
+    Finding,
+    SerialPort,
+    UsbAdapter,
+    camera_findings,
+    list_serial_ports,
+    list_usb_devices,
+    network_findings,
+    serial_findings,
+    usb_findings,
+)
 
 
 @dataclass

@@ -1,0 +1,48 @@
+"""The Panda's RGB-D camera: Azure Kinect and RealSense drivers, the camera process, recording, replay and health."""
+
+from core.exports import lazy_exports
+
+_EXPORTS = {
+    "azure_kinect_camera": "azure_kinect",
+    "azure_kinect_preflight": "azure_kinect",
+    "azure_settings": "azure_kinect",
+    "open_camera": "factory",
+    "CameraHealthMonitor": "health",
+    "FrameRateMeter": "health",
+    "HealthLimits": "health",
+    "check_frame": "health",
+    "depth_problem": "health",
+    "K4A_FIX": "k4a",
+    "K4aCalibrationStruct": "k4a",
+    "parse_calibration": "k4a",
+    "read_calibration": "k4a",
+    "CameraProcessDied": "process",
+    "ProcessCamera": "process",
+    "realsense_camera": "realsense",
+    "realsense_settings": "realsense",
+    "CorruptRecording": "recording",
+    "INDEX": "recording",
+    "Recording": "recording",
+    "RecordingSource": "recording",
+    "RecordingWriter": "recording",
+    "ColourToDepth": "registration",
+    "ReplayCamera": "replay",
+    "describe_replay": "replay",
+    "EndOfStream": "source",
+    "SourceFrame": "source",
+    "SourceInfo": "source",
+    "AZURE_KINECT_PIDS": "usb",
+    "AZURE_KINECT_VID": "usb",
+    "LIBUSB_FIX": "usb",
+    "REALSENSE_PIDS": "usb",
+    "USB_FIX": "usb",
+    "UsbDevice": "usb",
+    "UsbFind": "usb",
+    "azure_kinect_usb": "usb",
+    "k4a_library": "usb",
+    "realsense_usb": "usb",
+    "camera_process_main": "worker",
+    "describe_exit": "worker",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

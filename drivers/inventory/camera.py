@@ -10,9 +10,19 @@ from typing import Callable
 
 from config.schema import CameraConfig
 from core.errors import DeviceError
-from drivers.camera.k4a import K4A_FIX
-from drivers.camera.usb import (AZURE_KINECT_PIDS, AZURE_KINECT_VID, LIBUSB_FIX, REALSENSE_PIDS, USB_FIX, UsbDevice,
-                                 UsbFind, azure_kinect_usb, k4a_library, realsense_usb)
+from drivers.camera import (
+    AZURE_KINECT_PIDS,
+    AZURE_KINECT_VID,
+    K4A_FIX,
+    LIBUSB_FIX,
+    REALSENSE_PIDS,
+    USB_FIX,
+    UsbDevice,
+    UsbFind,
+    azure_kinect_usb,
+    k4a_library,
+    realsense_usb,
+)
 from drivers.inventory.types import Finding
 
 
@@ -49,7 +59,7 @@ def _realsense_findings(usb_find) -> list[Finding]:
 
 
 def _replay_findings(path: str) -> list[Finding]:
-    from drivers.camera.replay import describe_replay
+    from drivers.camera import describe_replay
 
     try:
         return [Finding("camera replay", True, describe_replay(Path(path)))]

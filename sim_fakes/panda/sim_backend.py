@@ -17,16 +17,19 @@ import numpy as np
 
 from config.schema import CellConfig
 from core.errors import DeviceError, SafetyStop
-from drivers.panda.backend import PandaBackend, Unsupported
-from drivers.panda.keys import MODE_CODES
-from drivers.panda.messages import PandaState, encode_capture, error_mask
-from drivers.panda.motion import JointMotionGenerator
+from drivers.panda import (
+    MODE_CODES,
+    JointMotionGenerator,
+    PandaBackend,
+    PandaState,
+    Unsupported,
+    encode_capture,
+    error_mask,
+)
 from planning.kinematics import load_panda
 from planning.trajectories import MotionLimits
-from sim_fakes.world.arms import SimArm
-from sim_fakes.world.cell import PANDA_HOME
-from sim_fakes.world.clock import SimClock
 from sim_fakes.panda.franka_hand import SimFrankaHand
+from sim_fakes.world import PANDA_HOME, SimArm, SimClock
 
 CATCH_UP_TICKS = 10  # after a stall longer than this many periods, resync instead of bursting
 FAULTS = {
@@ -138,8 +141,10 @@ class SimPandaBackend(PandaBackend):
         return encode_capture(frame.t_ns, frame.colour, frame.depth, frame.depth_scale, T_base_flange)
 
     def _build_camera(self):
-        from sim_fakes.world.camera import SimCamera  # open3d: seconds to import, so only on demand
-        from sim_fakes.world.scene import generate_scene
+        from sim_fakes.world import (
+            SimCamera,  # open3d: seconds to import, so only on demand
+            generate_scene,
+        )
 
         cfg = self.config
         world = generate_scene(cfg.simulation, cfg.geometry.table, self.seed)

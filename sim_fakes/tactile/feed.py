@@ -97,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     from config.loader import load_config, shipped_path
-    from sim_fakes.world.cell import SimCell
-    from sim_fakes.ur5.world_mirror import mirror_joints
+    from sim_fakes.ur5 import mirror_joints
+    from sim_fakes.world import SimCell
 
     cell = SimCell(load_config(shipped_path("sim")), args.seed)
     for device in cell.devices:

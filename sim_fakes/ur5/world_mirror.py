@@ -9,8 +9,7 @@ through its public ``Arm`` calls, then reads the simulated tactile sensors. Both
 
 import numpy as np
 
-from sim_fakes.world.arms import SimArm
-from sim_fakes.world.cell import SimCell
+from sim_fakes.world import SimArm, SimCell
 
 
 def mirror_joints(arm: SimArm, q) -> None:

@@ -1,0 +1,1 @@
+"""XELA uSkin: raw CAN through python-can (slcan), the vendor WebSocket server, and their wire tables."""
