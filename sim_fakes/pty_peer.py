@@ -30,9 +30,10 @@ TICKS_PER_WAKE = 20  # owed ticks sent in one go before commands are read again
 class PtyPeer:
     """One pseudo-terminal; ``path`` is what the driver opens."""
 
-    def __init__(self, name: str = "ttyFAKE"):
-        self._dir = tempfile.mkdtemp(prefix="cell-pty-")
-        self.path = os.path.join(self._dir, name)
+    def __init__(self, name: str = "ttyFAKE", link_path: str | None = None):
+        # ``link_path``: where the symlink goes (``cell fake ... --port``); default a fresh temp dir
+        self._dir = None if link_path else tempfile.mkdtemp(prefix="cell-pty-")
+        self.path = link_path or os.path.join(self._dir, name)
         self.master: int | None = None
         self._slave: int | None = None
         self.overflow_bytes = 0
@@ -80,7 +81,8 @@ class PtyPeer:
 
     def close(self) -> None:
         self.unplug()
-        shutil.rmtree(self._dir, ignore_errors=True)
+        if self._dir:
+            shutil.rmtree(self._dir, ignore_errors=True)
 
 
 class PtyDevice:
@@ -88,8 +90,8 @@ class PtyDevice:
 
     catch_up = True  # owed ticks are sent late rather than skipped (streams); False: skip them (physics)
 
-    def __init__(self, rate_hz: float, *, name: str):
-        self.peer = PtyPeer(name)
+    def __init__(self, rate_hz: float, *, name: str, link_path: str | None = None):
+        self.peer = PtyPeer(name, link_path)
         self.rate_hz = float(rate_hz)
         self.streaming = True
         self.ticks = 0

@@ -6,12 +6,12 @@ is missing aborts the whole process. So, before any sensor object exists:
    are valid, ``ctypes.util.find_library("k4a")`` finds libk4a and the camera is
    listed on USB (045e:097c depth, 045e:097d colour);
 2. in the camera process (:class:`AzureKinectSource`): libk4a.so loads, libk4a
-   counts the device, and its factory calibration is read (``camera_k4a``).
+   counts the device, and its factory calibration is read (``drivers.camera.k4a``).
 Only then is the sensor built and connected, inside the camera process.
 
 Frames: with ``align_depth_to_colour`` Open3D warps depth into the colour camera
 (frames at the colour resolution, colour intrinsics); without it (the default for
-this kind) colour is registered to the depth camera here (``camera_registration``),
+this kind) colour is registered to the depth camera here (``drivers.camera.registration``),
 giving frames in the depth mode's size with depth intrinsics. Timestamps are the
 camera process's ``time.monotonic_ns()`` when Open3D hands over the capture, since
 Open3D does not expose the device timestamp.

@@ -3,7 +3,7 @@
 :class:`ProcessCamera` is the supervisor's side: it spawns a child (multiprocessing,
 spawn context: no inherited locks or device handles), pickles an *unopened* frame
 source to it and exchanges grabs and frames over one pipe (protocol and child side:
-``camera_worker``). Frames arrive with their capture timestamps.
+``drivers.camera.worker``). Frames arrive with their capture timestamps.
 
 Failure handling, all on this side:
 - the child dying (exit, signal, native abort) raises :class:`CameraProcessDied`;

@@ -1,7 +1,7 @@
 """Frame sources: the one small contract every camera backend implements.
 
 A source is what actually produces frames: a live device (run inside the camera
-process, see ``camera_process``), a recording, an MKV or bag file, or a test fake.
+process, see ``drivers.camera.process``), a recording, an MKV or bag file, or a test fake.
 A source object is created unopened in the supervisor, may be pickled to another
 process, and is opened there. :class:`SourceCamera` turns a source into an
 ``RGBDCamera`` in the current process (used for replays).

@@ -1,4 +1,4 @@
-"""The camera process's side of ``camera_process``: open a frame source, serve grabs.
+"""The camera process's side of ``drivers.camera.process``: open a frame source, serve grabs.
 
 Protocol over one duplex pipe (the parent is :class:`drivers.camera.process.ProcessCamera`):
 

@@ -66,8 +66,9 @@ class FakeRobotiq(PtyDevice):
     catch_up = False  # physics integrate real elapsed time; owed ticks are skipped, not replayed
 
     def __init__(self, config: GripperConfig, *, touching: Callable[[float], bool] | None = None,
-                 time_scale: float = 1.0, never_activates: bool = False, tick_hz: float = 500.0):
-        super().__init__(tick_hz, name="robotiq")
+                 time_scale: float = 1.0, never_activates: bool = False, tick_hz: float = 500.0,
+                 link_path: str | None = None):
+        super().__init__(tick_hz, name="robotiq", link_path=link_path)
         self.config, self.touching, self.time_scale = config, touching, time_scale
         self.never_activates = never_activates
         self.command = bytearray(6)

@@ -46,8 +46,8 @@ class FakeContactile(PtyDevice):
 
     def __init__(self, config: TactileSensorConfig, force_source: ForceSource, *, rate_hz: int | None = None,
                  noise_n: float = 0.003, warmup_drift_n: float = 0.05, warmup_tau_s: float = 120.0, bias_duration_s: float = 0.02, seed: int = 0,
-                 on_emit: Callable[[int, int, np.ndarray], None] | None = None):
-        super().__init__(rate_hz or int(config.rate_hz), name=f"contactile-{config.name}")
+                 on_emit: Callable[[int, int, np.ndarray], None] | None = None, link_path: str | None = None):
+        super().__init__(rate_hz or int(config.rate_hz), name=f"contactile-{config.name}", link_path=link_path)
         self.config, self.source, self.on_emit = config, force_source, on_emit
         self.rotations = taxel_rotations(config)
         self.pad_sizes = [p.rows * p.cols for p in config.pads]

@@ -85,8 +85,9 @@ class FakeXelaSlcan(PtyDevice):
     FRAME_BITS = 125  # an 8-byte standard frame with stuffing and inter-frame space
 
     def __init__(self, config: TactileSensorConfig, source: ForceSource, *, seed: int = 0, wire_paced: bool = True,
-                 on_emit: Callable[[int, int, np.ndarray], None] | None = None):
-        super().__init__(max(config.rate_hz, 2000.0) if wire_paced else config.rate_hz, name=f"xela-{config.name}")
+                 on_emit: Callable[[int, int, np.ndarray], None] | None = None, link_path: str | None = None):
+        super().__init__(max(config.rate_hz, 2000.0) if wire_paced else config.rate_hz, name=f"xela-{config.name}",
+                         link_path=link_path)
         self.signal = XelaSignal(config, source, seed=seed)
         self.board, self.on_emit = config.xela_board_id, on_emit
         self.period_ns = int(1e9 / config.rate_hz)

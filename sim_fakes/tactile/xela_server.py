@@ -26,15 +26,15 @@ class FakeXelaServer:
     """A fake xela_server on 127.0.0.1: one JSON message per sample to every client."""
 
     def __init__(self, config: TactileSensorConfig, source: ForceSource, *, key: str = "1", seed: int = 0,
-                 model: str = "uSPa46"):
+                 model: str = "uSPa46", host: str = "127.0.0.1", port: int = 0):
         self.signal = XelaSignal(config, source, seed=seed)
         self.key, self.model, self.period_s = key, model, 1.0 / config.rate_hz
         self.seq = 0
         self._faults = _Faults(SERVER_FAULTS)
         self._stop = threading.Event()
         self._clients: list = []
-        self._server = serve(self._handle, "127.0.0.1", 0, close_timeout=1.0)
-        self.url = f"ws://127.0.0.1:{self._server.socket.getsockname()[1]}"
+        self._server = serve(self._handle, host, port, close_timeout=1.0)
+        self.url = f"ws://{host}:{self._server.socket.getsockname()[1]}"
         self._thread = threading.Thread(target=self._server.serve_forever, name="fake-xela-server", daemon=True)
 
     def inject(self, kind: str, count: int = 1) -> None:

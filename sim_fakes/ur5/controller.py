@@ -364,6 +364,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: setattr(server, "quit", True))
     signal.signal(signal.SIGINT, lambda *_: setattr(server, "quit", True))
     print("ready", flush=True)
+    print(f"fake UR controller on {args.host}: RTDE {RTDE_PORT}, dashboard {DASHBOARD_PORT}, "
+          f"script {SCRIPT_PORT}, faults {args.fault_port}", flush=True)
     server.serve()
     return 0
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from bench.loop import SUMMARY_KEYS
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_bench_loop_writes_its_summary(tmp_path):
