@@ -8,18 +8,14 @@ matrices by :meth:`Pose.matrix`.
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
+from config.base import Section
+from config.supervisor import SupervisorConfig
 from core.transforms import from_xyz_rpy
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 PositiveFloat = Annotated[float, Field(gt=0)]
-
-
-class Section(BaseModel):
-    """Base of every section: unknown keys are refused, values are validated on assignment."""
-
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
 class Pose(Section):
@@ -334,6 +330,7 @@ class CellConfig(Section):
     tactile: Annotated[list[TactileSensorConfig], Field(min_length=1)]
     camera: CameraConfig
     simulation: SimulationConfig = SimulationConfig()
+    supervisor: SupervisorConfig = SupervisorConfig()
 
     @model_validator(mode="after")
     def _pads_fit_fingers(self):

@@ -233,7 +233,7 @@ class Supervisor:
     def _run_phase(self, phase: Phase, policy: PhasePolicy, token: int) -> None:
         for attempt in range(1, policy.retries + 2):
             ctx = PhaseContext(phase.name, self.devices, self.record, dict(self.results), self._interrupt,
-                               self.gate, attempt=attempt)
+                               self.gate, self._emit, attempt=attempt)
             t0 = time.monotonic()
             self._emit("phase_enter", phase=phase.name, attempt=attempt)
             outcome, error = "done", None

@@ -60,6 +60,7 @@ class PhaseContext:
     results: dict[str, dict]
     interrupt: threading.Event
     confirm_gate: "ConfirmGate"
+    emit: Callable[..., None]  # the supervisor's: records the event and tells its listeners
     actions: dict[str, int] = field(default_factory=dict)
     attempt: int = 1
 
@@ -71,7 +72,7 @@ class PhaseContext:
         """Record one robot action about to start; raises PhaseInterrupted when asked to stop."""
         self.checkpoint()
         self.actions[kind] = self.actions.get(kind, 0) + 1
-        self.record.event("action", phase=self.phase, action=kind, **fields)
+        self.emit("action", phase=self.phase, action=kind, **fields)
 
     def confirm(self, prompt: str, timeout_s: float | None = None) -> None:
         """Wait for an operator's ``confirm``; interrupted by hold, stop or abort."""

@@ -228,3 +228,42 @@ def test_a_resumed_run_skips_the_done_phases_and_keeps_their_results(tmp_path):
     seqs = [e["seq"] for e in resumed.events()]
     assert seqs == list(range(1, len(seqs) + 1))  # one log across both processes
     resumed.close()
+
+
+def test_plain_console_lines_show_phase_actions_and_state(record):
+    import io
+
+    from controller.supervisor.console import ConsoleProgress
+
+    out = io.StringIO()
+    progress = ConsoleProgress(list(PHASES[:2]), stream=out, live=False)
+    sup = _supervisor(record, [RecordingPhase(p) for p in PHASES[:2]], listeners=[progress])
+    thread, result = _in_thread(sup)
+    sup.post(Command.START)
+    thread.join(5)
+    progress.close()
+    text = out.getvalue()
+    assert result["state"] is State.COMPLETE
+    assert "state idle -> starting" in text and "phase 2/2 explore (attempt 1)" in text
+    assert "explore: touch #2" in text and "state completing -> complete" in text
+    assert progress.eta_s() == 0.0
+
+
+def test_typed_commands_reach_the_supervisor(record):
+    import io
+
+    from controller.supervisor.operator_input import parse_command, read_commands
+
+    assert parse_command(" H\n") is Command.HOLD and parse_command("abort") is Command.ABORT
+    gate = threading.Event()
+    explore = RecordingPhase("explore", gate=gate)
+    sup = _supervisor(record, [explore])
+    thread, result = _in_thread(sup)
+    sup.post(Command.START)
+    assert explore.in_step.wait(5)
+    said = []
+    read_commands(io.StringIO("hold\nfly\n"), sup, echo=said.append).join(5)
+    wait_for(lambda: sup.state is State.HELD)
+    assert said[0] == "hold: accepted" and "unknown command 'fly'" in said[1]
+    sup.post(Command.ABORT)
+    thread.join(5)
