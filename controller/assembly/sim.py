@@ -1,0 +1,137 @@
+"""``cell run --sim``: the simulated world behind the same client stacks as the real cell.
+
+- the UR5: the real ur_rtde client (``UR5RTDEArm`` behind ``SafeArm``) against the fake UR
+  controller, a child process on its own loopback address;
+- the Panda: the real Zenoh client against the Panda bridge process (sim backend), a child;
+- the gripper and taxels: the real pymodbus, python-can/slcan and pyserial drivers against
+  the byte-level fakes on ptys (``ProtocolCell``), whose forces come from the simulated world;
+- the camera: the simulated RGB-D camera (the real one is a USB device on this host, behind
+  the same ``RGBDCamera`` interface).
+``ArmMirror`` copies both arms' reported joints into the ``SimCell``, so touches, grasps and
+views all act on one world. This object owns the child processes and the fakes and stops
+them on ``close()`` (also after a failed start, Ctrl-C or SIGTERM, through the supervisor).
+
+Ground truth stays behind ``oracle`` (``sim_fakes.world``'s objects), for scoring and the
+report only; the phases never read it.
+"""
+
+import socket
+from pathlib import Path
+
+from config.schema import CellConfig
+from controller.assembly import arms
+from controller.assembly.cell import AssembledCell
+from controller.assembly.mirror import ArmMirror
+from controller.assembly.tactile import gripper, tactile_sensors
+from drivers.interfaces import Health
+from sim_fakes.panda import SimBridgeProcess
+from sim_fakes.protocol_cell import ProtocolCell
+from sim_fakes.ur5 import FakeURProcess
+from sim_fakes.world import PANDA_HOME, UR5_HOME, SimCell
+
+RTDE_PORT = 30004
+CHILD_LIFETIME_S = 4 * 3600.0  # children end by themselves even if this process is killed -9
+
+
+def free_loopback_host(first: int = 100, last: int = 250) -> str:
+    """A 127.0.0.N on which nothing listens on the RTDE port (the fake UR's ports are fixed)."""
+    for n in range(first, last + 1):
+        host = f"127.0.0.{n}"
+        with socket.socket() as s:
+            try:
+                s.bind((host, RTDE_PORT))
+            except OSError:
+                continue
+        return host
+    raise OSError(f"no free loopback address 127.0.0.{first}-{last} for the fake UR controller")
+
+
+def _process_health(name: str, process) -> Health:
+    code = process.poll() if process is not None else None
+    if process is None:
+        return Health(False, "not started", name)
+    if code is not None:
+        return Health(False, "exited", f"{name} exited with code {code}")
+    return Health(True, "running")
+
+
+class SimulatedCell:
+    """The ``CellDevices`` of ``cell run --sim``; ``oracle`` is the world's ground truth."""
+
+    def __init__(self, config: CellConfig, seed: int, *, log_dir: Path, ur5_host: str | None = None):
+        self.config, self.seed, self.log_dir = config, seed, Path(log_dir)
+        self.sim = SimCell(config, seed)
+        self.oracle = self.sim.world  # scoring and reports only
+        self.protocol = ProtocolCell(self.sim, seed=seed)
+        self.ur_host = ur5_host or free_loopback_host()
+        self.ur_process = FakeURProcess(self.ur_host, lifetime_s=CHILD_LIFETIME_S)
+        self.bridge = SimBridgeProcess(max_seconds=CHILD_LIFETIME_S, log_path=self.log_dir / "panda_bridge.log")
+        self.cell: AssembledCell | None = None
+        self.mirror: ArmMirror | None = None
+        self._fakes_started = False
+
+    # devices as the phases see them
+    @property
+    def ur5(self):
+        return self.cell.ur5
+
+    @property
+    def panda(self):
+        return self.cell.panda
+
+    @property
+    def gripper(self):
+        return self.cell.gripper
+
+    @property
+    def tactile(self):
+        return self.cell.tactile
+
+    @property
+    def camera(self):
+        return self.cell.camera
+
+    def start(self) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.protocol.__enter__()
+        self._fakes_started = True
+        self.bridge.start()
+        self.ur_process.start()
+        wired = self.protocol.config()
+        self.cell = AssembledCell(
+            ur5=arms.ur5(wired, host=self.ur_host),
+            panda=arms.panda(wired, endpoint=self.bridge.endpoint, key_prefix=self.bridge.key_prefix,
+                             connect_timeout_s=max(wired.panda.connect_timeout_s, 30.0)),
+            gripper=gripper(wired), tactile=tactile_sensors(wired), camera=self.sim.camera,
+            homes={"ur5": UR5_HOME, "panda": PANDA_HOME},
+            extra_health={"fake UR controller": lambda: _process_health("fake UR controller", self.ur_process.proc),
+                          "panda bridge": lambda: _process_health("panda bridge", self.bridge.process)})
+        self.cell.start()
+        self.mirror = ArmMirror([(self.cell.ur5, self.sim.ur5), (self.cell.panda, self.sim.panda)]).start()
+
+    def health(self) -> dict[str, Health]:
+        if self.cell is None:
+            return {}
+        health = self.cell.health()
+        if self.mirror is not None and self.mirror.errors:
+            health["world mirror"] = Health(True, "lagging", self.mirror.last_error, {"errors": self.mirror.errors})
+        return health
+
+    def stop_motion(self) -> None:
+        if self.cell is not None:
+            self.cell.stop_motion()
+
+    def safe_home(self) -> None:
+        if self.cell is not None:
+            self.cell.safe_home()
+
+    def close(self) -> None:
+        if self.mirror is not None:
+            self.mirror.stop()
+        if self.cell is not None:
+            self.cell.close()
+        self.ur_process.stop()
+        self.bridge.terminate()
+        if self._fakes_started:
+            self._fakes_started = False
+            self.protocol.__exit__(None, None, None)
