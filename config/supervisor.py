@@ -31,6 +31,11 @@ class SupervisorConfig(Section):
     # Simulated cell only: robot time runs this many times faster than wall time.
     sim_time_scale: Annotated[float, Field(gt=0, le=50)] = 1.0
     runs_dir: str = "runs"
+    # Safe home joint positions (rad), where stop and abort send the arms: the UR5 folded above
+    # its base, the Panda in its ready pose (the simulated cell starts there too).
+    ur5_home_q: Annotated[list[float], Field(min_length=6, max_length=6)] = [1.5707963, -1.9, 1.9, -1.57, -1.5708, 0.0]
+    panda_home_q: Annotated[list[float], Field(min_length=7, max_length=7)] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571,
+                                                                              0.785]
     # What a held cell does when nobody can answer (no terminal): wait, or end the process held
     # (the run directory stays resumable; the state is not escalated).
     on_hold: Literal["wait", "exit", "auto"] = "auto"

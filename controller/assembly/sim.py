@@ -27,7 +27,7 @@ from drivers.interfaces import Health
 from sim_fakes.panda import SimBridgeProcess
 from sim_fakes.protocol_cell import ProtocolCell
 from sim_fakes.ur5 import FakeURProcess
-from sim_fakes.world import PANDA_HOME, UR5_HOME, SimCell
+from sim_fakes.world import SimCell
 
 RTDE_PORT = 30004
 CHILD_LIFETIME_S = 4 * 3600.0  # children end by themselves even if this process is killed -9
@@ -103,7 +103,7 @@ class SimulatedCell:
             panda=arms.panda(wired, endpoint=self.bridge.endpoint, key_prefix=self.bridge.key_prefix,
                              connect_timeout_s=max(wired.panda.connect_timeout_s, 30.0)),
             gripper=gripper(wired), tactile=tactile_sensors(wired), camera=self.sim.camera,
-            homes={"ur5": UR5_HOME, "panda": PANDA_HOME},
+            homes={"ur5": wired.supervisor.ur5_home_q, "panda": wired.supervisor.panda_home_q},
             extra_health={"fake UR controller": lambda: _process_health("fake UR controller", self.ur_process.proc),
                           "panda bridge": lambda: _process_health("panda bridge", self.bridge.process)})
         self.cell.start()

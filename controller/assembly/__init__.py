@@ -1,0 +1,15 @@
+"""The cell assembly: the one place that builds devices, arms always behind ``SafeArm``.
+
+``build_cell(config, job, run_dir)`` gives the supervisor its ``CellDevices``: the real cell
+from the config, or (``job.sim``) the simulated world behind the real client stacks.
+"""
+
+
+def build_cell(config, job, run_dir):
+    if job.sim:
+        from controller.assembly.sim import SimulatedCell
+
+        return SimulatedCell(config, job.seed, log_dir=run_dir / "logs")
+    from controller.assembly.real import real_cell
+
+    return real_cell(config)
