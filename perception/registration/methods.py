@@ -1,27 +1,9 @@
-"""What every registration method returns to the entry point, and their registry."""
-
-from dataclasses import dataclass, field
-from typing import Protocol
-
-import numpy as np
+"""The registry of registration methods: name -> function (see ``method_output``)."""
 
 from core.errors import PerceptionError
 
+from .method_output import Method
 
-@dataclass
-class MethodOutput:
-    """A method's raw answer: ``T`` is ``T_scene_model``; scale per model axis."""
-
-    T: np.ndarray
-    scale: np.ndarray
-    iterations: int
-    converged: bool
-    info: dict = field(default_factory=dict)
-
-
-class Method(Protocol):
-    def __call__(self, model: np.ndarray, scene: np.ndarray, *, estimate_scale: bool,
-                 rng: np.random.Generator, **options) -> MethodOutput: ...
 
 
 def _load() -> dict[str, Method]:

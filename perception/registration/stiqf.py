@@ -15,7 +15,7 @@ import numpy as np
 from .annealing import AnnealingConfig
 from .correspondences import ModelIndex
 from .global_search import Refined, global_search
-from .methods import MethodOutput
+from .method_output import MethodOutput
 from .scale import isotropic_scale_guess
 from .tiqf import TiqfConfig, tiqf
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from core.transforms import make_T
 
-from ..methods import MethodOutput
+from ..method_output import MethodOutput
 
 OUTLIER_WEIGHT = 0.1    # w, the uniform component's share: Myronenko's usual 0.1
 MAX_ITERATIONS = 150    # EM converges in tens of iterations on these sizes

@@ -9,7 +9,7 @@ import numpy as np
 from core.transforms import invert, make_T
 
 from ..global_search import Refined, global_search
-from ..methods import MethodOutput
+from ..method_output import MethodOutput
 from ._open3d import o3d, point_cloud, rms_radius
 
 ICP_MAX_ITERATIONS = 100        # same budget as TIQF

@@ -11,7 +11,7 @@ import numpy as np
 
 from core.transforms import invert
 
-from ..methods import MethodOutput
+from ..method_output import MethodOutput
 from ._open3d import o3d, point_cloud
 
 VOXEL_FRACTION = 0.04         # of the model diameter (0.08 and 0.12 did no better)

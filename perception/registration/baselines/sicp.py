@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 
 from core.transforms import apply, invert, make_T
 
-from ..methods import MethodOutput
+from ..method_output import MethodOutput
 from ..pose import rigid_fit
 
 P_NORM = 0.4            # Bouaziz et al.'s recommended p
