@@ -5,7 +5,6 @@ from core.errors import PerceptionError
 from .method_output import Method
 
 
-
 def _load() -> dict[str, Method]:
     """Name -> method. Imported here, on first use, so Open3D loads only if needed."""
     from .baselines import cpd, icp, open3d_global, sicp

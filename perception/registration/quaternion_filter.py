@@ -54,6 +54,12 @@ def pair_information(a: np.ndarray, b: np.ndarray, weights: np.ndarray) -> np.nd
     return np.einsum("k,kij,kil->jl", weights, H, H)
 
 
+RADIAL_VARIANCE_SHARE = 1e-6  # radial variance put back after renormalising, relative to
+                              # the mean tangent variance: small enough to change nothing
+                              # when process noise is added (it dwarfs it), large enough
+                              # that P stays invertible (condition ~1e6) when it is not
+
+
 @dataclass
 class QuaternionState:
     """Filter state: unit quaternion ``x`` [w,x,y,z] and its 4x4 covariance ``P``."""
@@ -72,7 +78,9 @@ def update(state: QuaternionState, information: np.ndarray,
     Renormalisation maps it back onto the unit sphere, x / |x|, and carries the
     covariance through the same map, P <- J P J^T with J = (I - u u^T) / |x| and
     u = x / |x|: the spread scales with 1/|x| and loses its radial part, which
-    means nothing for a unit quaternion (the process noise restores full rank).
+    means nothing for a unit quaternion. That leaves P singular; a radial variance
+    of ``RADIAL_VARIANCE_SHARE`` times the tangent spread is put back, so the next
+    update can invert it even without process noise (``process_std=0``).
     """
     prior_info = np.linalg.inv(state.P)
     P = np.linalg.inv(prior_info + information / measurement_var)
@@ -83,6 +91,7 @@ def update(state: QuaternionState, information: np.ndarray,
     u = x / norm
     J = (np.eye(4) - np.outer(u, u)) / norm
     P = J @ P @ J.T
+    P += RADIAL_VARIANCE_SHARE * max(float(np.trace(P)) / 3.0, 1e-300) * np.outer(u, u)
     if u[0] < 0.0:  # keep the w >= 0 hemisphere so successive states compare
         u = -u
     return QuaternionState(u, 0.5 * (P + P.T))

@@ -9,7 +9,12 @@ MIN_SCENE_POINTS = 3  # three non-collinear points are the least that fix a rota
 
 def as_cloud(points, name: str, min_points: int) -> np.ndarray:
     """Return ``points`` as an (N,3) float64 array or raise ``PerceptionError``."""
-    cloud = np.asarray(points, dtype=np.float64)
+    try:
+        cloud = np.asarray(points, dtype=np.float64)
+    except (ValueError, TypeError) as exc:  # strings, objects, ragged rows
+        raise PerceptionError(
+            f"{name} is not a numeric (N, 3) array ({type(points).__name__}: {exc}); "
+            "pass coordinates as floats, one row of x, y, z per point") from None
     if cloud.size == 0:
         raise PerceptionError(f"{name} is empty; registration needs at least {min_points} points")
     if cloud.ndim != 2 or cloud.shape[1] != 3:

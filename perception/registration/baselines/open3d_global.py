@@ -40,9 +40,10 @@ def _features(points: np.ndarray, voxel: float):
 def register_ransac_fpfh(model, scene, *, estimate_scale, rng) -> MethodOutput:
     lib = o3d()
     reg = lib.pipelines.registration
-    # Open3D's RANSAC draws from Open3D's own global generator, which this pure
-    # module leaves alone: callers wanting repeatable runs seed it themselves with
-    # open3d.utility.random.seed (the benchmark does).
+    # Open3D's RANSAC draws from Open3D's own process-wide generator, not from rng.
+    # Seeding it from rng is the only way ``register(seed=...)`` can keep its promise
+    # of a repeatable answer; it touches Open3D's state only, and only here.
+    lib.utility.random.seed(int(rng.integers(2**31)))
     voxel = VOXEL_FRACTION * _diameter(model)
     src, src_f = _features(scene, voxel)
     tgt, tgt_f = _features(model, voxel)
