@@ -5,6 +5,8 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .ambiguity import assess
+from .hypotheses import distinct_hypotheses
 from .methods import get_method
 from .pose import fit_cost
 from .result import Registration
@@ -17,17 +19,25 @@ def register(model, scene, method: str = "stiqf", *, estimate_scale: bool = Fals
 
     Returns ``Registration.T`` = ``T_scene_model`` with ``scene ~= T @ (scale *
     model)``; both clouds in the same units (metres in the cell). ``seed`` fixes
-    the random restarts and sampling of stochastic methods. ``options`` go to the
-    method (e.g. ``annealing=AnnealingConfig(...)`` for S-TIQF). Raises
-    ``PerceptionError`` for unusable input (see ``validation``).
+    the random restarts and sampling of stochastic methods (Open3D's RANSAC
+    included). ``options`` go to the method (e.g. ``annealing=AnnealingConfig(...)``
+    for S-TIQF). The result carries the distinct hypotheses the method found,
+    the filter's covariance (S-TIQF) and an ambiguity flag with its reason.
+    Raises ``PerceptionError`` for unusable input (see ``validation``).
     """
     model, scene = validate_inputs(model, scene)
     fn = get_method(method)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     out = fn(model, scene, estimate_scale=estimate_scale, rng=rng, **options)
-    runtime = time.perf_counter() - start
     scale = np.asarray(out.scale, float)
     cost = fit_cost(out.T, scene, cKDTree(model * scale))
+    answers = [(out.T, scale)] + list(out.hypotheses[1:] if out.hypotheses else [])
+    hypotheses = distinct_hypotheses(answers, scene, model)
+    verdict = assess(model, scene, hypotheses, estimate_scale)
+    runtime = time.perf_counter() - start  # the hypotheses and the flag are part of the answer
+    info = {**out.info, "stability": verdict.stability, "strip_ratio": verdict.strip_ratio,
+            "rival_ratio": verdict.rival_ratio}
     return Registration(out.T, scale, cost, out.iterations, out.converged, runtime,
-                        method, out.info)
+                        method, info, hypotheses, out.covariance, verdict.ambiguous,
+                        verdict.reason)

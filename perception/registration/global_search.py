@@ -44,10 +44,18 @@ class Refined:
     iterations: int
     converged: bool
     info: dict = field(default_factory=dict)
+    P: np.ndarray | None = None  # the filter's final 4x4 quaternion covariance, if any
 
 
 # (T_init, scale_init, max_iterations or None for the refiner's own limit) -> Refined
 Refiner = Callable[[np.ndarray, np.ndarray, int | None], Refined]
+
+
+HYPOTHESIS_REFINE_RATIO = 2.0  # a runner-up within 2x the best robust cost is refined to
+                               # convergence like the winner, so the costs the ambiguity
+                               # test compares are of equally finished fits; worse ones
+                               # cannot come near the ambiguity ratio and keep their
+                               # screening fit (saves time)
 
 
 @dataclass
@@ -57,6 +65,9 @@ class SearchResult:
     floor: float    # the model's sampling floor, same units
     rounds: int
     annealing_cost: float
+    # every fit the search made (screened and final), best robust cost first; the
+    # entry point keeps the distinct ones as hypotheses
+    fits: list[tuple[Refined, float]] = field(default_factory=list)
 
 
 def sampling_floor(tree: cKDTree) -> float:
@@ -84,18 +95,39 @@ def global_search(model: np.ndarray, scene: np.ndarray, rng: np.random.Generator
     tree = cKDTree(model)
     floor = sampling_floor(tree) * float(np.mean(scale_init))
     cap = COST_CAP_FLOORS * floor
-    best, best_cost, first_cost, rounds = None, np.inf, np.nan, 0
+    best_cost, first_cost, rounds = np.inf, np.nan, 0
+    finished: list[tuple[Refined, float]] = []
+    runner_ups: list[tuple[Refined, float]] = []
     for rounds in range(1, max_rounds + 1):
         start = anneal(tree, scene, rng, scale_init=scale_init, estimate_scale=estimate_scale,
                        config=annealing or AnnealingConfig(), cost_cap=anneal_cap * floor)
         first_cost = start.cost if rounds == 1 else first_cost
         screened = [refine(c.T, c.scale, SCREEN_ITERATIONS) for c in start.candidates[:candidates]]
         costs = [robust_cost(r.T, r.scale, scene, model, cap) for r in screened]
-        winner = screened[int(np.argmin(costs))]
-        final = refine(winner.T, winner.scale, None)
+        k_win = int(np.argmin(costs))
+        final = refine(screened[k_win].T, screened[k_win].scale, None)
         cost = robust_cost(final.T, final.scale, scene, model, cap)
-        if cost < best_cost:
-            best, best_cost = final, cost
+        finished.append((final, cost))
+        runner_ups += [(r, c) for k, (r, c) in enumerate(zip(screened, costs)) if k != k_win]
+        best_cost = min(best_cost, cost)
         if best_cost <= ACCEPT_RATIO * floor:
             break
-    return SearchResult(best, best_cost, floor, rounds, first_cost)
+    fits = finished + _finish(runner_ups, best_cost, refine, scene, model, cap)
+    fits.sort(key=lambda fc: fc[1])
+    best, best_cost = fits[0]
+    return SearchResult(best, best_cost, floor, rounds, first_cost, fits)
+
+
+def _finish(runner_ups, best_cost, refine, scene, model, cap):
+    """Refine to convergence the screened runner-ups that come near the best.
+
+    A runner-up that then beats the winner becomes the answer: it is the better
+    fit by the same yardstick.
+    """
+    out = []
+    for fit, cost in runner_ups:
+        if cost <= HYPOTHESIS_REFINE_RATIO * best_cost:
+            fit = refine(fit.T, fit.scale, None)
+            cost = robust_cost(fit.T, fit.scale, scene, model, cap)
+        out.append((fit, cost))
+    return out

@@ -10,6 +10,8 @@ from typing import Protocol
 
 import numpy as np
 
+from .result import PoseCovariance
+
 
 @dataclass
 class MethodOutput:
@@ -17,8 +19,8 @@ class MethodOutput:
 
     ``hypotheses`` are the distinct (T, scale) answers a global search found,
     best first (the first is ``T``, ``scale``); local methods leave it empty and
-    the entry point uses their one answer. ``quaternion_covariance`` is the
-    filter's 4x4 quaternion covariance where the method has one (TIQF), else None.
+    the entry point uses their one answer. ``covariance`` is the filter's
+    uncertainty where the method has one (S-TIQF), else None.
     """
 
     T: np.ndarray
@@ -27,7 +29,7 @@ class MethodOutput:
     converged: bool
     info: dict = field(default_factory=dict)
     hypotheses: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
-    quaternion_covariance: np.ndarray | None = None
+    covariance: PoseCovariance | None = None
 
 
 class Method(Protocol):

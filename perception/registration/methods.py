@@ -15,13 +15,14 @@ def _load() -> dict[str, Method]:
         "icp": icp.register_icp,
         "sa_icp": icp.register_sa_icp,
         "sicp": sicp.register_sicp,
+        "sa_sicp": sicp.register_sa_sicp,
         "cpd": cpd.register_cpd,
         "ransac_fpfh": open3d_global.register_ransac_fpfh,
         "fgr": open3d_global.register_fgr,
     }
 
 
-METHOD_NAMES = ("stiqf", "icp", "sa_icp", "sicp", "cpd", "ransac_fpfh", "fgr")
+METHOD_NAMES = ("stiqf", "icp", "sa_icp", "sicp", "sa_sicp", "cpd", "ransac_fpfh", "fgr")
 
 
 def get_method(name: str) -> Method:

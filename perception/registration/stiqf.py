@@ -12,12 +12,15 @@ from dataclasses import replace
 
 import numpy as np
 
+from core.transforms import matrix_to_quat
+
 from .annealing import AnnealingConfig
 from .correspondences import ModelIndex
 from .global_search import Refined, global_search
 from .method_output import MethodOutput
 from .scale import isotropic_scale_guess
 from .tiqf import TiqfConfig, tiqf
+from .uncertainty import pose_covariance
 
 
 def register_stiqf(model: np.ndarray, scene: np.ndarray, *, estimate_scale: bool,
@@ -34,12 +37,18 @@ def register_stiqf(model: np.ndarray, scene: np.ndarray, *, estimate_scale: bool
         cfg = config if max_iterations is None else replace(config, max_iterations=max_iterations)
         r = tiqf(model, scene, T, scale_init=scale, estimate_scale=estimate_scale,
                  config=cfg, index=index)
-        return Refined(r.T, r.scale, r.iterations, r.converged, {"pairs": r.pairs})
+        return Refined(r.T, r.scale, r.iterations, r.converged, {"pairs": r.pairs}, r.P)
 
     scale0 = np.full(3, isotropic_scale_guess(model, scene) if estimate_scale else 1.0)
     found = global_search(model, scene, rng, refine, scale_init=scale0,
                           estimate_scale=estimate_scale, annealing=annealing, **search)
     best = found.best
+    covariance = None
+    if best.P is not None:
+        meas_var = (config.measurement_std_spacings * index.spacing * float(np.mean(best.scale))) ** 2
+        covariance = pose_covariance(matrix_to_quat(best.T[:3, :3]), best.P, best.T, scene,
+                                     meas_var, best.info["pairs"])
     info = {"annealing_cost": found.annealing_cost, "robust_cost": found.cost,
             "sampling_floor": found.floor, "rounds": found.rounds, **best.info}
-    return MethodOutput(best.T, best.scale, best.iterations, best.converged, info)
+    return MethodOutput(best.T, best.scale, best.iterations, best.converged, info,
+                        [(f.T, f.scale) for f, _ in found.fits], covariance)

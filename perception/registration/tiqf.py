@@ -11,13 +11,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.errors import PerceptionError
 from core.transforms import apply, invert, make_T, matrix_to_quat, quat_to_matrix
 
 from . import quaternion_filter as qf
 from .correspondences import (ModelIndex, best_buddies, project_to_mls_surface,
                               project_to_quadric_surface, project_to_surface)
-from .pose import pose_change
+from .pose import pose_change, rigid_fit
 from .scale import scale_step
+
+
+ROTATION_SOLVERS = ("filter", "svd")
 
 
 @dataclass(frozen=True)
@@ -40,6 +44,9 @@ class TiqfConfig:
                                       # the vertex, or "none" (the vertex itself). "auto":
                                       # mls for pose alone (lowest ADD), quadric when
                                       # scale is estimated (the plane biases scale ~2%)
+    rotation_solver: str = "filter"   # "filter": the quaternion Kalman filter (TIQF);
+                                      # "svd": a Kabsch SVD solve of the same matches
+                                      # each iteration, no memory (the ablation)
     min_pairs: int = 3                # fewer best buddies cannot fix a rotation
     gate: float = 3.0                 # drop pairs farther than 3x the median pair distance
                                       # (or 3 spacings, if larger): outliers that still
@@ -53,6 +60,7 @@ class TiqfResult:
     iterations: int
     converged: bool
     pairs: int
+    P: np.ndarray | None = None  # final 4x4 quaternion covariance (filter only)
 
 
 def tiqf(model_points: np.ndarray, scene: np.ndarray, T_init: np.ndarray, *,
@@ -64,6 +72,10 @@ def tiqf(model_points: np.ndarray, scene: np.ndarray, T_init: np.ndarray, *,
     :class:`ModelIndex` of the unscaled ``model_points``) serves every scale and
     every candidate; the filter sees the matches scaled.
     """
+    if config.rotation_solver not in ROTATION_SOLVERS:
+        raise PerceptionError(
+            f"TiqfConfig.rotation_solver is {config.rotation_solver!r}; "
+            f"choose one of {ROTATION_SOLVERS}")
     scale = np.ones(3) if scale_init is None else np.asarray(scale_init, float).copy()
     index = index or ModelIndex.build(model_points)
     T = T_init.copy()
@@ -76,10 +88,13 @@ def tiqf(model_points: np.ndarray, scene: np.ndarray, T_init: np.ndarray, *,
         if n_pairs < config.min_pairs:
             break
         a, b = pairs.model_points * scale, scene[pairs.scene_idx]
-        state.P = state.P + np.eye(4) * config.process_std**2
-        state = qf.update(state, qf.pair_information(a, b, np.ones(len(a))), meas_var)
-        R = quat_to_matrix(state.x)
-        T_new = make_T(R, b.mean(axis=0) - R @ a.mean(axis=0))
+        if config.rotation_solver == "svd":
+            T_new = rigid_fit(a, b)
+        else:
+            state.P = state.P + np.eye(4) * config.process_std**2
+            state = qf.update(state, qf.pair_information(a, b, np.ones(len(a))), meas_var)
+            R = quat_to_matrix(state.x)
+            T_new = make_T(R, b.mean(axis=0) - R @ a.mean(axis=0))
         new_scale = scale
         if estimate_scale and pairs.normals is not None:
             new_scale = scale_step(_unscaled(b, T_new, scale), pairs.model_points,
@@ -90,7 +105,8 @@ def tiqf(model_points: np.ndarray, scene: np.ndarray, T_init: np.ndarray, *,
         if dt < config.tol_translation and dr < config.tol_rotation_deg and ds < config.tol_scale:
             converged = True
             break
-    return TiqfResult(T, scale, it, converged, n_pairs)
+    P = state.P if config.rotation_solver == "filter" and it > 0 else None
+    return TiqfResult(T, scale, it, converged, n_pairs, P)
 
 
 def _gated(pairs, index, config):

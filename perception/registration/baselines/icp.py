@@ -56,4 +56,5 @@ def register_sa_icp(model, scene, *, estimate_scale, rng, annealing=None,
     best = found.best
     info = {"annealing_cost": found.annealing_cost, "robust_cost": found.cost,
             "rounds": found.rounds, **best.info}
-    return MethodOutput(best.T, best.scale, best.iterations, best.converged, info)
+    return MethodOutput(best.T, best.scale, best.iterations, best.converged, info,
+                        [(f.T, f.scale) for f, _ in found.fits])

@@ -13,6 +13,7 @@ from scipy.spatial import cKDTree
 
 from core.transforms import apply, invert, make_T
 
+from ..global_search import Refined, global_search
 from ..method_output import MethodOutput
 from ..pose import rigid_fit
 
@@ -24,13 +25,15 @@ MAX_ADMM = 20           # ADMM iterations per correspondence set (their code all
 STOP = 1e-5             # max point motion (RMS radii) that ends either loop
 
 
-def register_sicp(model, scene, *, estimate_scale, rng, p=P_NORM, mu=MU) -> MethodOutput:
+def sicp_refine(model, scene, T_init, p=P_NORM, mu=MU, max_icp=MAX_ICP) -> MethodOutput:
+    """Refine ``T_init`` (``T_scene_model``) with sparse ICP, scene moving onto model."""
     unit = float(np.sqrt(((model - model.mean(axis=0)) ** 2).sum(axis=1).mean()))
     Y_all, X0 = model / unit, scene / unit
     tree = cKDTree(Y_all)
-    T = make_T(t=Y_all.mean(axis=0) - X0.mean(axis=0))  # scene -> model, centroids aligned
+    T = invert(T_init)  # scene -> model
+    T[:3, 3] /= unit
     it, converged = 0, False
-    for it in range(1, MAX_ICP + 1):
+    for it in range(1, max_icp + 1):
         X = apply(T, X0)
         Y = Y_all[tree.query(X)[1]]
         T_new = _admm(X0, Y, T, p, mu)
@@ -41,6 +44,29 @@ def register_sicp(model, scene, *, estimate_scale, rng, p=P_NORM, mu=MU) -> Meth
             break
     T[:3, 3] *= unit  # back to point units
     return MethodOutput(invert(T), np.ones(3), it, converged, {})
+
+
+def register_sicp(model, scene, *, estimate_scale, rng, p=P_NORM, mu=MU) -> MethodOutput:
+    """Sparse ICP from the centroid-aligned input pose."""
+    T0 = make_T(t=scene.mean(axis=0) - model.mean(axis=0))
+    return sicp_refine(model, scene, T0, p, mu)
+
+
+def register_sa_sicp(model, scene, *, estimate_scale, rng, annealing=None, p=P_NORM, mu=MU,
+                     **search) -> MethodOutput:
+    """The S-TIQF global search with sparse ICP as the refiner (the paper's SA+S-ICP)."""
+
+    def refine(T, scale, max_iterations):
+        out = sicp_refine(model, scene, T, p, mu, max_iterations or MAX_ICP)
+        return Refined(out.T, out.scale, out.iterations, out.converged, out.info)
+
+    found = global_search(model, scene, rng, refine, scale_init=np.ones(3),
+                          estimate_scale=False, annealing=annealing, **search)
+    best = found.best
+    info = {"annealing_cost": found.annealing_cost, "robust_cost": found.cost,
+            "rounds": found.rounds}
+    return MethodOutput(best.T, best.scale, best.iterations, best.converged, info,
+                        [(f.T, f.scale) for f, _ in found.fits])
 
 
 def _admm(X0, Y, T, p, mu):
