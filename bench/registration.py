@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from bench._registration_ablation import ABLATION_POINTS, run_ablation
+from bench._registration_ambiguity import run_ambiguity
 from core.transforms import apply, make_T
 from perception import metrics
 from perception.registration import METHOD_NAMES, register
@@ -87,6 +89,19 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="point counts for the variants (default: --points)")
     p.add_argument("--plot", type=Path, default=None, help="PNG path (default: JSON path .png)")
     p.add_argument("--seed", type=int, default=0, help="base seed of every trial")
+    p.add_argument("--skip-main", action="store_true",
+                   help="skip the main run (e.g. to run only --ambiguity or --ablation)")
+    p.add_argument("--ambiguity", action="store_true",
+                   help="calibrate the ambiguity flag: confusion table in summary['ambiguity']")
+    p.add_argument("--ambiguity-trials", type=int, default=4,
+                   help="trials per model and calibration case")
+    p.add_argument("--ablation", action="store_true",
+                   help="paper S-TIQF / +projection / SVD step / SA+ICP / SA+S-ICP, "
+                        "in summary['ablation']")
+    p.add_argument("--ablation-trials", type=int, default=4,
+                   help="trials per model and point count in the ablation")
+    p.add_argument("--ablation-points", default=",".join(map(str, ABLATION_POINTS)),
+                   help="point counts of the ablation")
     p.add_argument("--all-cores", action="store_true",
                    help="do not pin the process to one core (timings then are not one-core)")
     return p.parse_args(argv)
@@ -129,10 +144,10 @@ def _with_outliers(points, model, fraction, rng):
     return out
 
 
-def evaluate(trial: Trial, method: str, seed: int, estimate_scale: bool) -> dict:
-    """Run one method on one trial and score it."""
-    _seed_open3d(seed)
-    result = register(trial.model, trial.scene, method, estimate_scale=estimate_scale, seed=seed)
+def evaluate(trial: Trial, method: str, seed: int, estimate_scale: bool, **options) -> dict:
+    """Run one method (``options`` go to ``register``) on one trial and score it."""
+    result = register(trial.model, trial.scene, method, estimate_scale=estimate_scale,
+                      seed=seed, **options)
     scale_est = result.scale if estimate_scale else None
     scale_true = trial.scale_true if estimate_scale else None
     add = metrics.add(result.T, trial.T_true, trial.model, scale_est, scale_true)
@@ -145,17 +160,11 @@ def evaluate(trial: Trial, method: str, seed: int, estimate_scale: bool) -> dict
         "time_s": result.runtime_s,
         "cost": result.cost,
         "converged": result.converged,
+        "ambiguous": result.ambiguous,
     }
     if estimate_scale:
         row["scale_err"] = (np.abs(result.scale / trial.scale_true - 1.0)).tolist()
     return row
-
-
-def _seed_open3d(seed: int) -> None:
-    """Open3D's RANSAC uses Open3D's global generator: seed it per trial so runs repeat."""
-    import open3d as o3d
-
-    o3d.utility.random.seed(int(np.random.default_rng(seed).integers(2**31)))
 
 
 def run_scenario(models, scenario: Scenario, methods, points, trials, base_seed, log) -> list[dict]:
@@ -279,9 +288,11 @@ def main(argv: list[str]) -> int:
     log = lambda msg: print(msg, flush=True)  # noqa: E731
     start = time.perf_counter()
     main_scenario = Scenario("main", noise=args.noise, outliers=args.outliers)
-    rows = run_scenario(models, main_scenario, methods, points, args.trials, args.seed, log)
+    rows = [] if args.skip_main else run_scenario(models, main_scenario, methods, points,
+                                                  args.trials, args.seed, log)
     variant_rows = _run_variants(args, models, methods, points, log)
     summary = summarise(rows)
+    extra_rows = _run_extras(args, models, main_scenario, summary, log)
     variants = {v: summarise(r) for v, r in variant_rows.items()}
     report = {
         "protocol": {"models": list(models), "model_points": MODEL_POINTS, "points": points,
@@ -292,14 +303,18 @@ def main(argv: list[str]) -> int:
         "summary_variants": variants,
         "scale": scale_summary(variant_rows.get("scale", [])),
         "rows": rows + [r for v in variant_rows.values() for r in v],
+        **extra_rows,
     }
     report["protocol"]["wall_s"] = time.perf_counter() - start
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(report, indent=1))
     plot_path = args.plot or args.json.with_suffix(".png")
-    plot_adi(rows, plot_path, f"{len(models)} Stanford models x {args.trials} trials: "
-             "ADI mean +- std per scene size")
-    print(format_table(summary, "main"))
+    if rows:
+        plot_adi(rows, plot_path, f"{len(models)} Stanford models x {args.trials} trials: "
+                 "ADI mean +- std per scene size")
+        print(format_table({m: v for m, v in summary.items()
+                            if m not in ("ambiguity", "ablation")}, "main"))
+    _print_extras(summary)
     for name, s in variants.items():
         print()
         print(format_table(s, f"variant: {name}"))
@@ -307,6 +322,37 @@ def main(argv: list[str]) -> int:
         print("\nscale variant, per-axis relative error:", json.dumps(report["scale"]))
     print(f"\nwrote {args.json} and {plot_path} in {report['protocol']['wall_s']:.0f} s ({cores})")
     return 0
+
+
+def _run_extras(args, models, scenario, summary, log) -> dict:
+    """The ambiguity calibration and the ablation, when asked; their rows by name."""
+    out = {}
+    if args.ambiguity:
+        out["ambiguity_rows"], summary["ambiguity"] = run_ambiguity(
+            models, args.ambiguity_trials, args.seed, _trial_seed, log)
+    if args.ablation:
+        points = [int(n) for n in args.ablation_points.split(",")]
+        out["ablation_rows"], summary["ablation"] = run_ablation(
+            models, args.ablation_trials, args.seed, make_trial, scenario, _trial_seed,
+            evaluate, log, points)
+    return out
+
+
+def _print_extras(summary: dict) -> None:
+    if "ambiguity" in summary:
+        a = summary["ambiguity"]
+        print(f"\nambiguity: {a['table']}; wrong unflagged {a['wrong_unflagged_rate']:.1%} "
+              f"(target <= 5%), correct flagged {a['correct_flagged_rate']:.1%} (target <= 20%)")
+        for name, c in a["cases"].items():
+            print(f"  {name:14s} {c}")
+    if "ablation" in summary:
+        print("\n| arm | N | ADD/diameter mean | success | rot err median (deg) | time median (s) |")
+        print("|---|---|---|---|---|---|")
+        for arm, by_n in summary["ablation"].items():
+            for n, c in by_n.items():
+                print(f"| {arm} | {n} | {c['add_over_diameter_mean']:.4f} | "
+                      f"{c['success_rate']:.0%} | {c['rot_err_deg_median']:.2f} | "
+                      f"{c['time_median_s']:.3f} |")
 
 
 def _variant_trials(args) -> int:
