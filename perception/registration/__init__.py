@@ -1,13 +1,18 @@
 """Registration of a dense model onto a sparse, noisy or partial scene.
 
 ``register(model, scene, method="stiqf")`` is the public entry point; it returns a
-:class:`Registration` whose ``T`` is ``T_scene_model``. Methods: S-TIQF (``stiqf``,
-the cell's own) and the baselines ``icp``, ``sa_icp``, ``sicp``, ``cpd``,
+:class:`Registration` whose ``T`` is ``T_scene_model``, with the distinct hypotheses
+found, the filter's covariance and an ambiguity flag; ``touch_disagreement`` scores
+candidate touch lines by how well they would tell the hypotheses apart.
+Methods: S-TIQF (``stiqf``,
+the cell's own) and the baselines ``icp``, ``sa_icp``, ``sicp``, ``sa_sicp``, ``cpd``,
 ``ransac_fpfh`` and ``fgr``. See docs/registration.md.
 """
 
 from .api import register
+from .discrimination import TouchDisagreement, touch_disagreement
 from .methods import METHOD_NAMES
-from .result import Registration
+from .result import Hypothesis, PoseCovariance, Registration
 
-__all__ = ["register", "Registration", "METHOD_NAMES"]
+__all__ = ["register", "Registration", "Hypothesis", "PoseCovariance", "METHOD_NAMES",
+           "touch_disagreement", "TouchDisagreement"]

@@ -25,7 +25,9 @@ POINTS_PER_DOF = 2.0     # fewer than 2 scene points per degree of freedom: ever
                          # gives one normal constraint, and noise needs twice the minimum
 STRIP_RATIO = 0.05       # second / first singular value of the centred scene below this
                          # is a strip (the failing strip: 0.008)
-STABILITY_RATIO = 1e-3   # smallest / largest eigenvalue of the point-to-plane information
+STABILITY_RATIO = 1e-2   # smallest / largest eigenvalue of the point-to-plane information:
+                         # a motion with under 1% of the best-pinned one's information is
+                         # free (full scenes: 0.008-0.25, caps on the test blob: 0.002-0.01)
 RIVAL_COST_RATIO = 1.25  # a distinct hypothesis within 1.25x the best robust cost
 
 

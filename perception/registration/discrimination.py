@@ -1,0 +1,79 @@
+"""Which next touch would tell the pose hypotheses apart (for the explore phase).
+
+For a candidate touch line (an approach ray: origin and direction, scene frame),
+each hypothesis predicts where the finger would first meet the model: the
+nearest model point, along the ray, within ``contact_radius`` of it. A line whose
+predicted contacts spread widely across the hypotheses, or that hits the object
+under some hypotheses and misses it under others, separates them; one where
+they all agree teaches nothing about which is right. A camera view is a bundle
+of such lines: score its rays and sum.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from core.transforms import apply
+
+from .result import Hypothesis
+
+CONTACT_RADIUS_SPACINGS = 1.5  # a model point within 1.5 model spacings of the line
+                               # counts as on it: the cloud has gaps of ~1 spacing, so
+                               # a smaller radius lets rays slip through the surface
+
+
+@dataclass
+class TouchDisagreement:
+    """Per candidate line (arrays of length L, scene units).
+
+    ``spread``: RMS distance of the predicted contacts from their mean, over the
+    hypotheses that hit. ``hit_fraction``: share of hypotheses under which the
+    line hits the object. ``score``: ``spread`` plus, for a line that hits under
+    some and misses under others, ``min(hit, miss share) x model diameter`` (a hit
+    against a miss tells them apart at least as well as contacts a diameter apart).
+    """
+
+    spread: np.ndarray
+    hit_fraction: np.ndarray
+    score: np.ndarray
+    contacts: np.ndarray  # (H, L, 3) predicted contact points, NaN where missed
+
+
+def predicted_contacts(model: np.ndarray, hypothesis: Hypothesis, origins: np.ndarray,
+                       directions: np.ndarray, radius: float) -> np.ndarray:
+    """(L,3) first contact of each line with the model placed by ``hypothesis``."""
+    points = apply(hypothesis.T, model * hypothesis.scale)
+    u = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    rel = points[None, :, :] - origins[:, None, :]                  # (L, N, 3)
+    along = np.einsum("lnk,lk->ln", rel, u)
+    off = np.linalg.norm(rel - along[..., None] * u[:, None, :], axis=2)
+    depth = np.where((off <= radius) & (along > 0.0), along, np.inf)
+    first = np.argmin(depth, axis=1)
+    hit = np.isfinite(depth[np.arange(len(u)), first])
+    return np.where(hit[:, None], origins + depth[np.arange(len(u)), first, None] * u, np.nan)
+
+
+def touch_disagreement(model: np.ndarray, hypotheses: list[Hypothesis], origins,
+                       directions, contact_radius: float | None = None) -> TouchDisagreement:
+    """How strongly each candidate touch line would separate ``hypotheses``.
+
+    ``model`` is the registered (unscaled) model cloud; ``origins``/``directions``
+    (L,3) in the scene frame. ``contact_radius`` defaults to 1.5 model spacings.
+    """
+    origins, directions = np.atleast_2d(origins).astype(float), np.atleast_2d(directions)
+    if contact_radius is None:
+        dist, _ = cKDTree(model).query(model, k=2)
+        contact_radius = CONTACT_RADIUS_SPACINGS * float(np.median(dist[:, 1]))
+    contacts = np.stack([predicted_contacts(model, h, origins, directions, contact_radius)
+                         for h in hypotheses])
+    hit = np.isfinite(contacts[..., 0])                               # (H, L)
+    hit_fraction = hit.mean(axis=0)
+    spread = np.zeros(len(origins))
+    for k in range(len(origins)):
+        c = contacts[hit[:, k], k]
+        if len(c) > 1:
+            spread[k] = float(np.sqrt(((c - c.mean(axis=0)) ** 2).sum(axis=1).mean()))
+    diameter = float(np.linalg.norm(model.max(axis=0) - model.min(axis=0)))
+    split = np.minimum(hit_fraction, 1.0 - hit_fraction) * diameter
+    return TouchDisagreement(spread, hit_fraction, spread + split, contacts)
