@@ -115,11 +115,18 @@ def confusion(rows: list[dict]) -> dict:
             "table": table, "cases": cases}
 
 
-def run_ambiguity(models: dict, trials: int, base_seed: int, trial_seed, log) -> tuple:
-    """(rows, confusion summary) over every model, case and trial."""
+def run_ambiguity(models: dict, trials: int, base_seed: int, trial_seed, log,
+                  names: list[str] | None = None) -> tuple:
+    """(rows, confusion summary) over every model, case (or the ``names``) and trial."""
+    unknown = set(names or ()) - {c.name for c in CASES}
+    if unknown:
+        raise SystemExit(f"unknown ambiguity cases {sorted(unknown)}; "
+                         f"choose from {[c.name for c in CASES]}")
     rows = []
     for m_idx, (name, mesh) in enumerate(models.items()):
         for c_idx, case in enumerate(CASES):
+            if names and case.name not in names:
+                continue
             for t in range(trials):
                 seed = trial_seed(base_seed, "ambiguity", m_idx, 1000 + c_idx, t)
                 model = sample_surface(mesh, 1024, np.random.default_rng(seed + 1))

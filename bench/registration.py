@@ -95,6 +95,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="calibrate the ambiguity flag: confusion table in summary['ambiguity']")
     p.add_argument("--ambiguity-trials", type=int, default=4,
                    help="trials per model and calibration case")
+    p.add_argument("--ambiguity-cases", default=None,
+                   help="comma separated subset of the calibration cases (default: all)")
     p.add_argument("--ablation", action="store_true",
                    help="paper S-TIQF / +projection / SVD step / SA+ICP / SA+S-ICP, "
                         "in summary['ablation']")
@@ -328,8 +330,9 @@ def _run_extras(args, models, scenario, summary, log) -> dict:
     """The ambiguity calibration and the ablation, when asked; their rows by name."""
     out = {}
     if args.ambiguity:
+        cases = args.ambiguity_cases.split(",") if args.ambiguity_cases else None
         out["ambiguity_rows"], summary["ambiguity"] = run_ambiguity(
-            models, args.ambiguity_trials, args.seed, _trial_seed, log)
+            models, args.ambiguity_trials, args.seed, _trial_seed, log, cases)
     if args.ablation:
         points = [int(n) for n in args.ablation_points.split(",")]
         out["ablation_rows"], summary["ablation"] = run_ablation(

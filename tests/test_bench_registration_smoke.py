@@ -42,6 +42,27 @@ def test_benchmark_smoke(tmp_path, two_models, capsys):
     assert "| stiqf | 20 |" in capsys.readouterr().out
 
 
+def test_ambiguity_and_ablation_smoke(tmp_path, two_models, capsys):
+    out = tmp_path / "extras.json"
+    code = bench.main(["--json", str(out), "--models", str(two_models), "--skip-main",
+                       "--variants", "none", "--ambiguity", "--ambiguity-trials", "1",
+                       "--ambiguity-cases", "full_40,sparse_5", "--ablation",
+                       "--ablation-trials", "1", "--ablation-points", "20", "--seed", "3",
+                       "--all-cores"])
+    assert code == 0
+    report = json.loads(out.read_text())
+    amb = report["summary"]["ambiguity"]
+    assert set(amb) >= {"wrong_unflagged_rate", "correct_flagged_rate", "cases"}
+    assert set(amb["cases"]) == {"full_40", "sparse_5"}
+    assert sum(amb["table"].values()) == len(report["ambiguity_rows"]) == 2 * 2
+    assert all(r["flagged"] for r in report["ambiguity_rows"] if r["case"] == "sparse_5")
+    abl = report["summary"]["ablation"]
+    assert set(abl) == {"stiqf_paper", "stiqf", "stiqf_svd", "stiqf_paper_svd", "sa_icp",
+                        "sa_sicp"}
+    assert abl["stiqf"]["20"]["trials"] == 2
+    assert "| stiqf_paper | 20 |" in capsys.readouterr().out
+
+
 def test_same_pose_for_every_method(two_models):
     """Trials depend on the seed only, never on the method that runs them."""
     models = bench.load_models(two_models)

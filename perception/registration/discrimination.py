@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from core.transforms import apply
+from perception.metrics import model_diameter
 
 from .result import Hypothesis
 
@@ -49,9 +50,10 @@ def predicted_contacts(model: np.ndarray, hypothesis: Hypothesis, origins: np.nd
     along = np.einsum("lnk,lk->ln", rel, u)
     off = np.linalg.norm(rel - along[..., None] * u[:, None, :], axis=2)
     depth = np.where((off <= radius) & (along > 0.0), along, np.inf)
-    first = np.argmin(depth, axis=1)
-    hit = np.isfinite(depth[np.arange(len(u)), first])
-    return np.where(hit[:, None], origins + depth[np.arange(len(u)), first, None] * u, np.nan)
+    first = depth[np.arange(len(u)), np.argmin(depth, axis=1)]
+    hit = np.isfinite(first)
+    contact = origins + np.where(hit, first, 0.0)[:, None] * u
+    return np.where(hit[:, None], contact, np.nan)
 
 
 def touch_disagreement(model: np.ndarray, hypotheses: list[Hypothesis], origins,
@@ -74,6 +76,6 @@ def touch_disagreement(model: np.ndarray, hypotheses: list[Hypothesis], origins,
         c = contacts[hit[:, k], k]
         if len(c) > 1:
             spread[k] = float(np.sqrt(((c - c.mean(axis=0)) ** 2).sum(axis=1).mean()))
-    diameter = float(np.linalg.norm(model.max(axis=0) - model.min(axis=0)))
+    diameter = model_diameter(model)
     split = np.minimum(hit_fraction, 1.0 - hit_fraction) * diameter
     return TouchDisagreement(spread, hit_fraction, spread + split, contacts)

@@ -4,6 +4,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from core.transforms import apply, invert
+from perception.metrics import model_diameter
 
 from .global_search import COST_CAP_FLOORS, sampling_floor
 from .pose import pose_change
@@ -16,11 +17,6 @@ DISTINCT_FRACTION = 0.05  # two answers are the same hypothesis when they move t
 INLIER_FLOORS = 2.0       # a scene point within 2 sampling floors of the model is explained
                           # by it: correct clean fits sit at ~1 floor (RMS)
 MAX_HYPOTHESES = 5        # more than a few alternatives tell exploration nothing new
-
-
-def model_diameter(model: np.ndarray) -> float:
-    """Length of the model's bounding-box diagonal (point units)."""
-    return float(np.linalg.norm(model.max(axis=0) - model.min(axis=0)))
 
 
 def score(T: np.ndarray, scale: np.ndarray, scene: np.ndarray, model: np.ndarray,
