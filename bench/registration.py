@@ -28,8 +28,13 @@ from bench._registration_ambiguity import run_ambiguity
 from core.transforms import apply, make_T
 from perception import metrics
 from perception.registration import METHOD_NAMES, register
-from perception.sampling import (TriangleMesh, load_mesh, normalise_to_cube,
-                                 sample_half_space, sample_surface)
+from perception.sampling import (
+    TriangleMesh,
+    load_mesh,
+    normalise_to_cube,
+    sample_half_space,
+    sample_surface,
+)
 
 MODEL_POINTS = 1024        # the paper's dense model size
 POSITION_RANGE = 5.0       # initial position uniform in [-5, 5] per axis

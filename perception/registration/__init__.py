@@ -14,5 +14,12 @@ from .discrimination import TouchDisagreement, touch_disagreement
 from .methods import METHOD_NAMES
 from .result import Hypothesis, PoseCovariance, Registration
 
-__all__ = ["register", "Registration", "Hypothesis", "PoseCovariance", "METHOD_NAMES",
-           "touch_disagreement", "TouchDisagreement"]
+__all__ = [
+           "METHOD_NAMES",
+           "Hypothesis",
+           "PoseCovariance",
+           "Registration",
+           "TouchDisagreement",
+           "register",
+           "touch_disagreement",
+]

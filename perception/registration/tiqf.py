@@ -15,11 +15,15 @@ from core.errors import PerceptionError
 from core.transforms import apply, invert, make_T, matrix_to_quat, quat_to_matrix
 
 from . import quaternion_filter as qf
-from .correspondences import (ModelIndex, best_buddies, project_to_mls_surface,
-                              project_to_quadric_surface, project_to_surface)
+from .correspondences import (
+    ModelIndex,
+    best_buddies,
+    project_to_mls_surface,
+    project_to_quadric_surface,
+    project_to_surface,
+)
 from .pose import pose_change, rigid_fit
 from .scale import scale_step
-
 
 ROTATION_SOLVERS = ("filter", "svd")
 
