@@ -9,7 +9,7 @@ import numpy as np
 from core.transforms import invert, make_T
 
 from ..global_search import Refined, global_search
-from ..methods import MethodOutput
+from ..method_output import MethodOutput
 from ._open3d import o3d, point_cloud, rms_radius
 
 ICP_MAX_ITERATIONS = 100        # same budget as TIQF
@@ -56,4 +56,5 @@ def register_sa_icp(model, scene, *, estimate_scale, rng, annealing=None,
     best = found.best
     info = {"annealing_cost": found.annealing_cost, "robust_cost": found.cost,
             "rounds": found.rounds, **best.info}
-    return MethodOutput(best.T, best.scale, best.iterations, best.converged, info)
+    return MethodOutput(best.T, best.scale, best.iterations, best.converged, info,
+                        [(f.T, f.scale) for f, _ in found.fits])
