@@ -12,7 +12,7 @@ from perception import metrics
 from perception.registration import register, touch_disagreement
 from perception.registration.result import Hypothesis
 from perception.registration.tiqf import TiqfConfig
-from tests.test_registration_shapes import blob_surface, random_pose
+from tests.perception.test_registration_shapes import blob_surface, random_pose
 
 
 @pytest.fixture(scope="module")

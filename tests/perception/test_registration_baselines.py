@@ -8,7 +8,7 @@ from core.transforms import apply, make_T
 from perception import metrics
 from perception.registration import register
 from perception.registration.baselines.sicp import shrink_lp
-from tests.test_registration_shapes import blob_surface, posed_scene
+from tests.perception.test_registration_shapes import blob_surface, posed_scene
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from perception.registration.correspondences import (ModelIndex, best_buddies,
                                                      project_to_mls_surface)
 from perception.registration.distance_field import DistanceField
 from perception.registration.scale import isotropic_scale_guess, scale_step
-from tests.test_registration_shapes import blob_surface, posed_scene
+from tests.perception.test_registration_shapes import blob_surface, posed_scene
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from perception import metrics
 from perception.registration import Registration, register
 from perception.registration.tiqf import TiqfConfig
 
-from tests.test_registration_shapes import blob_surface, posed_scene
+from tests.perception.test_registration_shapes import blob_surface, posed_scene
 
 
 @pytest.fixture(scope="module")
