@@ -6,7 +6,7 @@ from core.exports import lazy_exports
 
 _EXPORTS = {
     "FakeContactile": "contactile",
-    "encode_frame": "contactile",
+    "encode_packet": "contactile",
     "CLEARANCE": "feed",
     "STOP": "feed",
     "TactileFeedChannel": "feed",

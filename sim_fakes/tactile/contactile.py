@@ -1,12 +1,15 @@
-"""A fake Contactile PapillArray controller on a pty: binary frames at the chosen rate.
+"""A fake Contactile PapillArray controller on a pty: PTSCOM 2.0 packets at the chosen rate.
 
-It plays the controller's firmware, so it encodes frames on its own (it may not
-import the driver): start 55 66 77 88, header, one block per pad (9 pillars of
-Fx, Fy, Fz, Dx, Dy, Dz float32), uint16 payload sum, end AA BB CC DD, all
-little-endian. Forces come from a force source (finger frame) turned into
-pillar axes; a slow warm-up offset (temperature drift) builds up until a bias
-command zeroes it. Commands: ``z`` bias (status bit 1 for ``bias_duration_s``, then the
-bias counter increments), ``S``/``s`` slip detection on/off, ``f<rate>``.
+It plays the controller's firmware, so it encodes packets on its own (it may not
+import the driver), in the layout of the public PTSCOM 2.0 parser (docs/tactile.md):
+start 55 66 77 88 | index size (2) | index table (uint16 type, uint16 offset) | blocks |
+uint16 sum of the packet bytes | end AA BB CC DD, all little-endian. Blocks: 1 hub
+(uint32 counter, uint64 time us), 3 pillars (per pad: 9 x Fx, Fy, Fz N, Dx, Dy, Dz mm
+float32), 4 global force/torque per pad, and, while slip detection is on, 5 pillar
+slip states (3 = slipped) and 6 sensor slip state. Forces come from a force source
+(finger frame) turned into pillar axes; a slow warm-up offset (temperature drift)
+builds up until a bias command zeroes it. Commands: ``z`` bias (after
+``bias_duration_s``), ``S``/``s`` slip detection on/off, ``f<rate>``.
 
 ``inject(kind)`` corrupts the next frame: bad_checksum, truncated, garbage
 (bytes before it), nan, out_of_range, bad_end.
@@ -26,19 +29,57 @@ from sim_fakes.pty_peer import PtyDevice
 
 START, END = bytes.fromhex("55667788"), bytes.fromhex("AABBCCDD")
 RATES = (100, 250, 500, 1000)
+INDEX_SIZE = 2
 PILLAR_STIFFNESS_N_PER_MM = 2.0  # displacement = force / stiffness
 SLIP_RATIO = 0.5  # a pillar slips when |shear| > ratio * normal (friction cone)
+SLIPPED, NOT_SLIPPED = 3, 1  # pillar slip states (1: the fake's choice, see docs/tactile.md)
 FAULTS = ("bad_checksum", "truncated", "garbage", "nan", "out_of_range", "bad_end")
 
 
-def encode_frame(seq: int, t_us: int, rate_hz: int, status: int, bias_count: int,
-                 blocks: list[tuple[int, int, np.ndarray]]) -> bytes:
-    """One frame; ``blocks`` = (sensor_id, slip_mask, pillars (n,6) float)."""
-    payload = struct.pack("<IIHBBB", seq & 0xFFFFFFFF, t_us & 0xFFFFFFFF, rate_hz, len(blocks), status,
-                          bias_count & 0xFF)
-    for sensor_id, slip_mask, pillars in blocks:
-        payload += struct.pack("<BBH", sensor_id, len(pillars), slip_mask) + np.asarray(pillars, "<f4").tobytes()
-    return START + payload + struct.pack("<H", sum(payload) & 0xFFFF) + END
+def _u16(value: int) -> bytes:
+    return struct.pack("<H", value)
+
+
+def _table_block(entries: list[bytes]) -> bytes:
+    """uint16 count, an offset table (from the block's start), then the entries in order."""
+    at = 2 + len(entries) * INDEX_SIZE
+    offsets = b""
+    for entry in entries:
+        offsets += _u16(at)
+        at += len(entry)
+    return _u16(len(entries)) + offsets + b"".join(entries)
+
+
+def _pillar_block(sensors: list[list[bytes]]) -> bytes:
+    return _table_block([_table_block(pillars) for pillars in sensors])
+
+
+def encode_packet(counter: int, t_us: int, pads: list[np.ndarray], global_ft: list[np.ndarray],
+                  slip: list[tuple[np.ndarray, np.ndarray, int, float, float]] | None = None) -> bytes:
+    """One frame. ``pads``: (n,6) Fx, Fy, Fz, Dx, Dy, Dz per pad; ``global_ft``: (6,) per pad;
+    ``slip``: per pad (pillar states (n,), pillar friction (n,), sensor state, friction, target grip N)."""
+    blocks = [(1, struct.pack("<IQ", counter & 0xFFFFFFFF, t_us & 0xFFFFFFFFFFFFFFFF)),
+              (3, _pillar_block([[_u16(2) + struct.pack("<6f", *p) for p in pad] for pad in pads])),
+              (4, _table_block([_u16(2) + struct.pack("<6f", *ft) for ft in global_ft]))]
+    if slip is not None:
+        blocks.append((5, _pillar_block([[_u16(1) + struct.pack("<bf", int(s), f) for s, f in zip(states, fric)]
+                                         for states, fric, *_ in slip])))
+        blocks.append((6, _table_block([_u16(1) + struct.pack("<Bff", state, f, g) for *_, state, f, g in slip])))
+    at = 1 + len(blocks) * (2 + INDEX_SIZE)
+    index = bytes([INDEX_SIZE])
+    for block_type, block in blocks:
+        index += _u16(block_type) + _u16(at)
+        at += len(block)
+    packet = index + b"".join(block for _, block in blocks)
+    return START + packet + _u16(sum(packet) & 0xFFFF) + END
+
+
+def _pillar_positions_mm(pad) -> np.ndarray:
+    """(n,3) pillar centres on the pad (row-major), mm, about the pad centre."""
+    rows, cols = np.meshgrid(np.arange(pad.rows) - (pad.rows - 1) / 2, np.arange(pad.cols) - (pad.cols - 1) / 2,
+                             indexing="ij")
+    pitch_mm = pad.pitch_m * 1000.0
+    return np.column_stack([cols.ravel() * pitch_mm, rows.ravel() * pitch_mm, np.zeros(rows.size)])
 
 
 class FakeContactile(PtyDevice):
@@ -64,6 +105,7 @@ class FakeContactile(PtyDevice):
         self._line = b""
         self._faults: deque[str] = deque()
         self._last_forces = None
+        self._positions_mm = [_pillar_positions_mm(p) for p in config.pads]
 
     def inject(self, kind: str, count: int = 1) -> None:
         if kind not in FAULTS:
@@ -89,7 +131,7 @@ class FakeContactile(PtyDevice):
 
     # --- frames ---------------------------------------------------------------------
 
-    def _pillars(self, now: float) -> tuple[np.ndarray, bool]:
+    def _pillars(self, now: float) -> np.ndarray:
         forces = finger_to_sensor(self.rotations, np.asarray(self.source(), float))
         self._last_forces = forces
         biasing = now < self._biasing_until
@@ -100,30 +142,35 @@ class FakeContactile(PtyDevice):
         # warm-up drift: an offset creeping towards warmup_drift_n; a bias zeroes what has built up
         drift = self._drift_dir * self.warmup_drift_n * (1.0 - np.exp(-(now - self._bias_t) / self.warmup_tau_s))
         forces = forces + drift + self._rng.normal(0, self.noise_n, forces.shape)
-        return np.hstack([forces, forces / PILLAR_STIFFNESS_N_PER_MM]), biasing
+        return np.hstack([forces, forces / PILLAR_STIFFNESS_N_PER_MM])
 
-    def _slip_mask(self, pillars: np.ndarray) -> int:
-        if not self.slip_detection:
-            return 0
-        shear = np.linalg.norm(pillars[:, :2], axis=1)
-        slipping = (pillars[:, 2] > 0.1) & (shear > SLIP_RATIO * pillars[:, 2])
-        return int(sum(1 << j for j in np.flatnonzero(slipping)))
+    def _slip(self, pad: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, float, float]:
+        """Blocks 5 and 6 for one pad: a pillar slips outside the friction cone."""
+        shear = np.linalg.norm(pad[:, :2], axis=1)
+        loaded = pad[:, 2] > 0.1
+        states = np.where(loaded & (shear > SLIP_RATIO * pad[:, 2]), SLIPPED, NOT_SLIPPED)
+        friction = np.where(loaded, SLIP_RATIO, -1.0)
+        state = 2 if loaded.any() else 1  # active; 2: the reference pillar is loaded
+        grip = float(pad[:, 2].sum()) if loaded.any() else -1.0
+        return states, friction, state, SLIP_RATIO if loaded.any() else -1.0, grip
+
+    def _global(self, pad: np.ndarray, positions_mm: np.ndarray) -> np.ndarray:
+        """Net force (N) and torque about the pad centre (N mm) from the pillars."""
+        force = pad[:, :3]
+        return np.concatenate([force.sum(axis=0), np.cross(positions_mm, force).sum(axis=0)])
 
     def on_tick(self, now_ns: int) -> bytes:
-        pillars, biasing = self._pillars(now_ns / 1e9)
+        pillars = self._pillars(now_ns / 1e9)
         fault = self._faults.popleft() if self._faults else None
         if fault == "nan":
             pillars[0, 2] = np.nan
         elif fault == "out_of_range":
             pillars[0, 2] = 1e4
-        blocks, at = [], 0
-        for k, n in enumerate(self.pad_sizes):
-            block = pillars[at:at + n]
-            blocks.append((k, self._slip_mask(block), block))
-            at += n
-        status = (0x01 if self.slip_detection else 0) | (0x02 if biasing else 0)
+        pads = np.split(pillars, np.cumsum(self.pad_sizes)[:-1])
+        global_ft = [self._global(pad, pos) for pad, pos in zip(pads, self._positions_mm)]
+        slip = [self._slip(pad) for pad in pads] if self.slip_detection else None
         self.seq += 1
-        frame = encode_frame(self.seq, now_ns // 1000, int(self.rate_hz), status, self.bias_count, blocks)
+        frame = encode_packet(self.seq, now_ns // 1000, pads, global_ft, slip)
         if fault == "bad_checksum":
             frame = frame[:-6] + bytes([frame[-6] ^ 0xFF]) + frame[-5:]
         elif fault == "bad_end":

@@ -110,3 +110,23 @@ def test_a_silent_port_makes_latest_stale(rig):
     assert sensor.reader.wait_frame(sensor.latest().seq + 10_000, timeout_s=0.15) is None
     with pytest.raises(DeviceTimeout, match="ms old"):
         sensor.latest(0.05)
+
+
+def test_global_force_and_torque_come_from_the_frame(rig):
+    sensor, _, press, layout = rig
+    taxels = layout.pad_taxels("inner")[[0, 8]]  # opposite corners: equal forces, no net torque about z
+    press.press(taxels, 0.8)
+    frame_until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
+    extras = sensor.latest_extras()
+    assert extras.global_force_n.shape == (2, 3) and extras.global_torque_nmm.shape == (2, 3)
+    inner = [p.name for p in sensor.config.pads].index("inner")
+    assert extras.global_force_n[inner, 2] == pytest.approx(1.6, abs=0.05)  # two pillars x 0.8 N normal
+    assert abs(extras.global_force_n[1 - inner]).max() < 0.1
+
+
+def test_a_bias_under_load_is_refused_with_the_fix(rig):
+    sensor, _, press, layout = rig
+    press.press(layout.pad_taxels("inner")[[4]], 1.0)
+    frame_until(sensor, lambda f: f.normalised.max() >= sensor.config.tau_f)
+    with pytest.raises(DeviceTimeout, match="unload the finger"):
+        sensor.bias(samples=5, timeout_s=0.3)

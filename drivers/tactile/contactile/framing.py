@@ -1,11 +1,14 @@
-"""Frame sync and decoding of the Contactile controller's binary stream.
+"""Frame sync and decoding of the Contactile controller's PTSCOM 2.0 byte stream.
 
-``FrameParser.feed(bytes)`` accepts any chunking of the byte stream and returns
-the complete, checked frames in it. A frame is accepted only when its start
-marker, structure (sensor and pillar counts within bounds), end marker and
-checksum all agree; anything else is counted and skipped one byte at a time
-until the next start marker, so a corrupt or truncated frame costs that frame
-and nothing more.
+``FrameParser.feed(bytes)`` accepts any chunking of the stream and returns the
+complete, checked frames in it. A PTSCOM 2.0 frame carries no length, so a frame
+is the bytes from a start marker to an end marker whose preceding uint16 matches
+the sum of the packet bytes (a float may contain the end marker by chance: later
+end markers are tried, up to ``MAX_FRAME``). A frame is accepted only when that
+checksum and the packet's structure (index table, block bounds, entry types,
+sensor and pillar counts) agree; anything else is counted and skipped one byte
+at a time until the next start marker, so a corrupt or truncated frame costs
+that frame and nothing more.
 """
 
 from dataclasses import dataclass
@@ -19,30 +22,49 @@ _NEED_MORE = object()
 _BAD = object()
 
 
+class MalformedPacket(ValueError):
+    """The packet's checksum matched but its structure does not hold together."""
+
+
+@dataclass(frozen=True)
+class SensorSlip:
+    """A sensor's slip-detection block (type 6): state, friction estimate, target grip force (N)."""
+
+    active: bool
+    reference_loaded: bool
+    friction_estimate: float
+    target_grip_force_n: float
+
+
 @dataclass(frozen=True)
 class SensorBlock:
-    """One PapillArray sensor in a frame: pillars (n,6) = Fx, Fy, Fz (N), Dx, Dy, Dz (mm)."""
+    """One PapillArray sensor in a frame.
 
-    sensor_id: int
-    slip_mask: int
+    ``pillars`` (n,6) = Fx, Fy, Fz (N), Dx, Dy, Dz (mm); ``global_ft`` (6,) = Fx, Fy, Fz (N),
+    Tx, Ty, Tz (N mm) or None; ``slip_states`` (n,) int8 and ``friction`` (n,) from block 5,
+    ``slip`` from block 6, None where the frame has no such block.
+    """
+
     pillars: np.ndarray
+    global_ft: np.ndarray | None = None
+    slip_states: np.ndarray | None = None
+    friction: np.ndarray | None = None
+    slip: SensorSlip | None = None
 
 
 @dataclass(frozen=True)
 class ContactileFrame:
-    """One decoded controller frame."""
+    """One decoded packet: the hub's packet counter and timestamp (us, controller clock)."""
 
     seq: int
     t_us: int
-    rate_hz: int
-    status: int
-    bias_count: int
     sensors: tuple[SensorBlock, ...]
+    other_blocks: tuple[int, ...] = ()  # block types present but not decoded (e.g. 7)
 
 
-def payload_checksum(payload: bytes) -> int:
-    """uint16 sum of the payload bytes (mod 65536)."""
-    return int(np.frombuffer(payload, np.uint8).sum(dtype=np.uint64)) & 0xFFFF
+def payload_checksum(packet: bytes) -> int:
+    """uint16 sum of the packet bytes (index-size byte to the last block), mod 65536."""
+    return int(np.frombuffer(packet, np.uint8).sum(dtype=np.uint64)) & 0xFFFF
 
 
 class FrameParser:
@@ -79,35 +101,124 @@ class FrameParser:
 
     def _frame_at_head(self):
         """The frame starting at buffer offset 0, or _NEED_MORE / _BAD."""
-        buf = self._buf
-        offset = len(T.START)
-        if len(buf) < offset + T.HEADER.size:
-            return _NEED_MORE
-        seq, t_us, rate_hz, n_sensors, status, bias_count = T.HEADER.unpack_from(buf, offset)
-        if not 1 <= n_sensors <= T.MAX_SENSORS:
+        buf, head = self._buf, len(T.START)
+        end = buf.find(T.END, head + 3)
+        while end >= 0 and end <= T.MAX_FRAME:
+            packet = bytes(buf[head:end - 2])
+            if payload_checksum(packet) == int.from_bytes(buf[end - 2:end], "little"):
+                try:
+                    return decode_packet(packet), end + len(T.END)
+                except MalformedPacket:
+                    return _BAD
+            end = buf.find(T.END, end + 1)
+        if len(buf) > T.MAX_FRAME or self._next_frame_complete():
             return _BAD
-        offset += T.HEADER.size
-        blocks = []
-        for _ in range(n_sensors):
-            if len(buf) < offset + T.SENSOR_HEADER.size:
-                return _NEED_MORE
-            sensor_id, n_pillars, slip = T.SENSOR_HEADER.unpack_from(buf, offset)
-            if not 1 <= n_pillars <= T.MAX_PILLARS:
-                return _BAD
-            offset += T.SENSOR_HEADER.size
-            blocks.append((sensor_id, n_pillars, slip, offset))
-            offset += n_pillars * T.PILLAR.size
-        length = offset + T.CHECKSUM.size + len(T.END)
-        if len(buf) < length:
-            return _NEED_MORE
-        if buf[offset + T.CHECKSUM.size:length] != T.END:
-            return _BAD
-        (checksum,) = T.CHECKSUM.unpack_from(buf, offset)
-        if checksum != payload_checksum(bytes(buf[len(T.START):offset])):
-            return _BAD
-        sensors = tuple(
-            SensorBlock(sid, slip, np.frombuffer(bytes(buf[at:at + n * T.PILLAR.size]), "<f4").reshape(n, 6)
-                        .astype(np.float64))
-            for sid, n, slip, at in blocks
-        )
-        return ContactileFrame(seq, t_us, rate_hz, status, bias_count, sensors), length
+        return _NEED_MORE
+
+    def _next_frame_complete(self) -> bool:
+        """A later start marker already has an end marker after it: the head was cut short."""
+        nxt = self._buf.find(T.START, 1)
+        return nxt > 0 and self._buf.find(T.END, nxt + len(T.START)) > 0
+
+
+# --- packet decoding -------------------------------------------------------------------
+
+def decode_packet(packet: bytes) -> ContactileFrame:
+    """Decode one packet (the bytes between the start marker and the checksum)."""
+    try:
+        index_size = packet[0]
+        if not 1 <= index_size <= T.MAX_INDEX_SIZE:
+            raise MalformedPacket(f"index size {index_size}")
+        offsets = _index_table(packet, index_size)
+        if T.BLOCK_PILLAR not in offsets:
+            raise MalformedPacket("no pillar block")
+        seq = t_us = 0
+        if T.BLOCK_HUB in offsets:
+            hub = np.frombuffer(packet, T.HUB, 1, offsets[T.BLOCK_HUB])[0]
+            seq, t_us = int(hub["counter"]), int(hub["t_us"])
+        pillars = _per_pillar(packet, offsets[T.BLOCK_PILLAR], index_size, T.PILLAR_ENTRY, T.ENTRY_PILLAR)
+        n = [len(p) for p in pillars]
+        globals_ = _optional(offsets, T.BLOCK_GLOBAL, lambda at: _per_sensor(
+            packet, at, index_size, T.GLOBAL_ENTRY, T.ENTRY_GLOBAL), n, per_pillar=False)
+        pillar_slip = _optional(offsets, T.BLOCK_PILLAR_SLIP, lambda at: _per_pillar(
+            packet, at, index_size, T.PILLAR_SLIP_ENTRY, T.ENTRY_SLIP), n, per_pillar=True)
+        sensor_slip = _optional(offsets, T.BLOCK_SENSOR_SLIP, lambda at: _per_sensor(
+            packet, at, index_size, T.SENSOR_SLIP_ENTRY, T.ENTRY_SLIP), n, per_pillar=False)
+    except (ValueError, IndexError) as exc:  # numpy reading past the packet's end
+        raise MalformedPacket(str(exc)) from exc
+    sensors = tuple(
+        SensorBlock(
+            pillars[k]["values"].astype(np.float64),
+            None if globals_ is None else globals_[k]["values"].astype(np.float64),
+            None if pillar_slip is None else pillar_slip[k]["state"].copy(),
+            None if pillar_slip is None else pillar_slip[k]["friction"].astype(np.float64),
+            None if sensor_slip is None else _sensor_slip(sensor_slip[k]))
+        for k in range(len(pillars)))
+    decoded = {T.BLOCK_HUB, T.BLOCK_PILLAR, T.BLOCK_GLOBAL, T.BLOCK_PILLAR_SLIP, T.BLOCK_SENSOR_SLIP}
+    return ContactileFrame(seq, t_us, sensors, tuple(sorted(set(offsets) - decoded)))
+
+
+def _index_table(packet: bytes, index_size: int) -> dict[int, int]:
+    """{block type: offset}; the table ends where the first block begins."""
+    offsets, pos, first_block = {}, 1, len(packet)
+    while pos + 2 + index_size <= len(packet) and pos < first_block:
+        block_type = int.from_bytes(packet[pos:pos + 2], "little")
+        if block_type == 0 or block_type > T.MAX_BLOCK_TYPE:
+            break
+        offset = int.from_bytes(packet[pos + 2:pos + 2 + index_size], "little")
+        if not pos + 2 + index_size <= offset < len(packet) or block_type in offsets:
+            raise MalformedPacket(f"block {block_type} at offset {offset}")
+        offsets[block_type] = offset
+        first_block = min(first_block, offset)
+        pos += 2 + index_size
+    return offsets
+
+
+def _count(packet: bytes, at: int, limit: int, what: str) -> int:
+    n = int.from_bytes(packet[at:at + 2], "little")
+    if not 1 <= n <= limit or at + 2 > len(packet):
+        raise MalformedPacket(f"{n} {what}")
+    return n
+
+
+def _entries(packet: bytes, at: int, n: int, dtype: np.dtype, entry_type: int) -> np.ndarray:
+    entries = np.frombuffer(packet, dtype, n, at)
+    if (entries["type"] != entry_type).any():
+        raise MalformedPacket(f"entry type {entries['type'].tolist()} (expected {entry_type})")
+    return entries
+
+
+def _per_sensor(packet: bytes, at: int, index_size: int, dtype: np.dtype, entry_type: int) -> np.ndarray:
+    """A block with one entry per sensor, read in order after its offset table (as the public parser)."""
+    n_sensors = _count(packet, at, T.MAX_SENSORS, "sensors")
+    return _entries(packet, at + 2 + n_sensors * index_size, n_sensors, dtype, entry_type)
+
+
+def _per_pillar(packet: bytes, at: int, index_size: int, dtype: np.dtype, entry_type: int) -> list[np.ndarray]:
+    """A block with per-sensor pillar lists, each after its own count and offset table."""
+    n_sensors = _count(packet, at, T.MAX_SENSORS, "sensors")
+    at += 2 + n_sensors * index_size
+    sensors = []
+    for _ in range(n_sensors):
+        n_pillars = _count(packet, at, T.MAX_PILLARS, "pillars")
+        at += 2 + n_pillars * index_size
+        sensors.append(_entries(packet, at, n_pillars, dtype, entry_type))
+        at += n_pillars * dtype.itemsize
+    return sensors
+
+
+def _optional(offsets, block_type, read, pillar_counts, *, per_pillar: bool):
+    """Decode an optional block and check it describes the same sensors (and pillars)."""
+    if block_type not in offsets:
+        return None
+    block = read(offsets[block_type])
+    counts = [len(b) for b in block] if per_pillar else [1] * len(block)
+    if counts != (pillar_counts if per_pillar else [1] * len(pillar_counts)):
+        raise MalformedPacket(f"block {block_type} describes {counts}, pillars {pillar_counts}")
+    return block
+
+
+def _sensor_slip(entry) -> SensorSlip:
+    state = int(entry["state"])
+    return SensorSlip(state != T.SENSOR_SLIP_INACTIVE, state == T.SENSOR_SLIP_REFERENCE_LOADED,
+                      float(entry["friction"]), float(entry["target_grip_n"]))

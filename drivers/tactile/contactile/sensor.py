@@ -6,8 +6,11 @@ displacements (mm) and slip flags are kept for ``latest_extras()``. A pillar
 with a non-finite or implausible value (beyond 1.5x the +-4 N shear / 15 N
 normal range) is marked invalid, so it reads as rest and is counted corrupt.
 
-Commands (bias, rate, slip detection) are confirmed from the stream itself: the
-frame header carries the rate, the slip-detection bit and a bias counter.
+Commands (bias, rate, slip detection) are confirmed from the stream itself, since
+PTSCOM 2.0 frames carry no rate, status or bias counter: the rate is measured from
+the hub block's packet counter and timestamp, slip detection is on when the frame's
+sensor slip block (type 6) says so, and a bias is done when every pillar reads
+below ``BIAS_RESIDUAL_N`` in frames received after the ``z``.
 """
 
 import threading
@@ -26,6 +29,7 @@ from drivers.tactile.reader import Normaliser, RawSample
 from drivers.tactile.stream import StreamingTactileSensor
 
 READ_POLL_S = 0.01  # serial read timeout: set once (changing it reconfigures the port)
+RATE_WINDOW = 9  # frames over which the device's rate is measured
 # per pillar column: Fx, Fy, Fz (N) beyond 1.5x the range, Dx, Dy, Dz (mm) beyond the travel
 _LIMITS = np.array([T.SHEAR_RANGE_N * T.PLAUSIBLE_MARGIN] * 2 + [T.NORMAL_RANGE_N * T.PLAUSIBLE_MARGIN]
                    + [T.DISPLACEMENT_RANGE_MM] * 3)
@@ -33,12 +37,19 @@ _LIMITS = np.array([T.SHEAR_RANGE_N * T.PLAUSIBLE_MARGIN] * 2 + [T.NORMAL_RANGE_
 
 @dataclass(frozen=True)
 class ContactileExtras:
-    """What a frame carries besides forces: displacements (N,3) mm and slipping taxels (N,)."""
+    """What a frame carries besides forces, per taxel (N rows) or per pad (P rows).
+
+    displacement_mm (N,3); slipping (N,) pillars in slip state SLIPPED; global_force_n (P,3)
+    and global_torque_nmm (P,3) (NaN where the frame had no global block); slip_detection:
+    the controller reports slip detection active on every pad.
+    """
 
     seq: int
     displacement_mm: np.ndarray
     slipping: np.ndarray
     slip_detection: bool
+    global_force_n: np.ndarray
+    global_torque_nmm: np.ndarray
 
 
 class ContactileSensor(StreamingTactileSensor):
@@ -54,10 +65,12 @@ class ContactileSensor(StreamingTactileSensor):
         self._parser = FrameParser(self.counters)
         self._pending: deque[RawSample] = deque()
         self._state = threading.Condition()
-        self._status = 0
-        self._bias_count: int | None = None
+        self._frames_seen = 0  # frames accepted (commands wait on frames after their write)
+        self._slip_active = False
+        self._max_force_n = np.inf  # largest |pillar force| of the newest frame
+        self._clock: deque[tuple[int, int]] = deque(maxlen=RATE_WINDOW)  # (counter, t_us)
         self._device_rate = 0
-        self._last: tuple | None = None  # (seq, pillars, slip masks, status) of the newest frame
+        self._last: ContactileFrame | None = None
 
     # --- transport ------------------------------------------------------------------
 
@@ -111,34 +124,49 @@ class ContactileSensor(StreamingTactileSensor):
     def _accept(self, frame: ContactileFrame) -> None:
         t_ns = time.monotonic_ns()
         with self._state:
-            self._status, self._bias_count = frame.status, frame.bias_count
-            if frame.rate_hz in T.RATES_HZ:
-                self._device_rate = frame.rate_hz
-                self.rate_hz = float(frame.rate_hz)
-                if self.reader is not None:
-                    self.reader.rate_hz = self.rate_hz
-            self._state.notify_all()
+            self._track_device(frame)
         if [len(s.pillars) for s in frame.sensors[:len(self._pad_sizes)]] != self._pad_sizes:
             self.counters.corrupt += 1
             self.counters.extra["layout_mismatch"] = self.counters.extra.get("layout_mismatch", 0) + 1
             return
-        blocks = frame.sensors[:len(self._pad_sizes)]
-        pillars = np.vstack([s.pillars for s in blocks])
+        pillars = np.vstack([s.pillars for s in frame.sensors[:len(self._pad_sizes)]])
         valid = (np.abs(pillars) <= _LIMITS).all(axis=1)  # NaN compares False: invalid, as intended
         if not valid.all():
             self.counters.corrupt += 1
-        self._last = (frame.seq, pillars, [s.slip_mask for s in blocks], frame.status)
+        with self._state:
+            self._last = frame
+            self._max_force_n = float(np.abs(pillars[:, :3]).max()) if valid.all() else np.inf
+            self._frames_seen += 1
+            self._state.notify_all()
         self._pending.append(RawSample(t_ns, frame.seq, pillars[:, :3], valid))
 
+    def _track_device(self, frame: ContactileFrame) -> None:
+        """Rate (from counter and timestamp) and slip-detection state, for the commands to confirm."""
+        self._slip_active = bool(frame.sensors) and all(s.slip is not None and s.slip.active for s in frame.sensors)
+        if self._clock and frame.seq <= self._clock[-1][0]:
+            self._clock.clear()  # counter restarted
+        self._clock.append((frame.seq, frame.t_us))
+        (c0, t0), (c1, t1) = self._clock[0], self._clock[-1]
+        if len(self._clock) == self._clock.maxlen and t1 > t0:
+            rate = T.nearest_rate((c1 - c0) * 1e6 / (t1 - t0))
+            if rate != self._device_rate:
+                self._device_rate = rate
+                self.rate_hz = float(rate)
+                if self.reader is not None:
+                    self.reader.rate_hz = self.rate_hz
+
     def latest_extras(self) -> ContactileExtras:
-        """Displacements and slip flags of the newest frame (decoded on request, not per frame)."""
+        """Displacements, slip states and global force/torque of the newest frame (decoded on request)."""
         self.require_connected()
-        if self._last is None:
+        frame = self._last
+        if frame is None:
             raise DeviceTimeout(f"{self.name}: no frame yet")
-        seq, pillars, masks, status = self._last
-        bits = np.repeat(masks, self._pad_sizes)
-        slipping = ((bits >> self._pillar_bits) & 1).astype(bool)
-        return ContactileExtras(seq, pillars[:, 3:], slipping, bool(status & T.STATUS_SLIP_DETECTION))
+        blocks = frame.sensors[:len(self._pad_sizes)]
+        pillars = np.vstack([s.pillars for s in blocks])
+        slipping = np.concatenate([np.zeros(len(s.pillars), bool) if s.slip_states is None
+                                   else s.slip_states == T.SLIP_SLIPPED for s in blocks])
+        ft = np.vstack([np.full(6, np.nan) if s.global_ft is None else s.global_ft for s in blocks])
+        return ContactileExtras(frame.seq, pillars[:, 3:], slipping, self._slip_active, ft[:, :3], ft[:, 3:])
 
     # --- commands -------------------------------------------------------------------
 
@@ -149,28 +177,37 @@ class ContactileSensor(StreamingTactileSensor):
                                     f"is the controller streaming?")
 
     def _device_bias(self, timeout_s: float) -> None:
-        """``z``: the controller zeroes itself; done when its bias counter moves on."""
+        """``z``: the controller zeroes itself; done when frames after it read ~0 on every pillar."""
         self.require_connected()
         timeout_s = max(timeout_s, T.BIAS_MAX_S)
-        self._await(lambda: self._bias_count is not None, timeout_s, "first frame before the bias")
+        self._await(lambda: self._frames_seen > 0, timeout_s, "first frame before the bias")
         with self._state:
-            before = self._bias_count
+            sent_at = self._frames_seen
         self._write(T.CMD_BIAS)
-        self._await(lambda: self._bias_count is not None and self._bias_count != before
-                    and not self._status & T.STATUS_BIASING, timeout_s, "bias")
+        try:
+            self._await(lambda: self._frames_seen > sent_at + 1 and self._max_force_n < T.BIAS_RESIDUAL_N,
+                        timeout_s, "bias")
+        except DeviceTimeout as exc:
+            raise DeviceTimeout(f"{exc} (a pillar still reads {self._max_force_n:.2f} N, the residual "
+                                f"allowed is {T.BIAS_RESIDUAL_N} N): unload the finger and bias again") from None
 
     def set_rate(self, rate_hz: int, *, timeout_s: float = 0.5) -> None:
         """Sample rate: one of 100, 250, 500, 1000 Hz."""
         if rate_hz not in T.RATES_HZ:
             raise ConfigError(f"{self.name}: rate {rate_hz} Hz not available; use one of {T.RATES_HZ}")
         self.require_connected()
+        with self._state:
+            self._clock.clear()  # measure the rate on frames after the command only
+            self._device_rate = 0
         self._write(T.rate_command(rate_hz))
         self._await(lambda: self._device_rate == rate_hz, timeout_s, f"rate {rate_hz} Hz")
 
     def set_slip_detection(self, on: bool, *, timeout_s: float = 0.5) -> None:
         self.require_connected()
         self._write(T.CMD_SLIP_ON if on else T.CMD_SLIP_OFF)
-        self._await(lambda: bool(self._status & T.STATUS_SLIP_DETECTION) == on, timeout_s,
+        with self._state:
+            sent_at = self._frames_seen
+        self._await(lambda: self._frames_seen > sent_at + 1 and self._slip_active == on, timeout_s,
                     f"slip detection {'on' if on else 'off'}")
 
     def _start_stream(self) -> None:
