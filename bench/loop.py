@@ -86,7 +86,8 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
     cpu = _control_cpu(args.cpu, mode)
     if cpu is not None:  # one CPU: no migrations of the loop between a busy and an idle core
         os.sched_setaffinity(0, {cpu})
-    arm = UR5RTDEArm(cfg.ur5.model_copy(update={"host": args.host, "rtde_frequency_hz": args.hz}))
+    arm = UR5RTDEArm(cfg.ur5.model_copy(update={"host": args.host, "rtde_frequency_hz": args.hz,
+                                                 "remote_control_check": False}))
     try:
         arm.connect()
         io_threads = prioritise_threads(arm.io_thread_ids(), RT_PRIORITY + 1) if status and status.fifo else ""

@@ -7,7 +7,10 @@ geometry:
   T_world_panda_base: {xyz: [0.0, 0.60, 0.0], rpy: [0.0, 0.0, -1.5707963267948966]}
 ur5:
   host: 192.168.1.10
-  rtde_frequency_hz: 500
+  # The seed cell's toucher is a UR5 of the CB3 series (the paper's cell; a UR5e would be `ur5e`):
+  # its DH table is UR's CB-series UR5 table and its RTDE streams at most 125 Hz.
+  model: ur5
+  rtde_frequency_hz: 125
   joint_limits:
     q_min: [-6.2831, -6.2831, -3.1415, -6.2831, -6.2831, -6.2831]
     q_max: [6.2831, 6.2831, 3.1415, 6.2831, 6.2831, 6.2831]

@@ -10,6 +10,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from config.ur_models import ur_model
 from core.transforms import from_xyz_rpy
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -87,10 +88,15 @@ class JointLimits(Section):
 
 
 class UR5Config(Section):
-    """The toucher: a UR5 reached through RTDE."""
+    """The toucher: a UR arm reached through RTDE.
+
+    ``model`` picks the DH parameters, the RTDE rate limit and the controller version
+    (config/ur_models.py): a CB3 UR5 streams at most 125 Hz, a UR5e 500 Hz.
+    """
 
     host: str = "192.168.1.10"
-    rtde_frequency_hz: PositiveFloat = 500.0
+    model: Literal["ur5", "ur5e", "ur10", "ur10e"] = "ur5"
+    rtde_frequency_hz: PositiveFloat = 125.0
     connect_timeout_s: PositiveFloat = 5.0
     joint_limits: JointLimits
     workspace: Box
@@ -116,6 +122,19 @@ class UR5Config(Section):
     # Joint deceleration of stops (rad/s^2) and the ramp of guarded moves along their line (m/s^2).
     stop_deceleration_rad_s2: PositiveFloat = 4.0
     guarded_acceleration_m_s2: PositiveFloat = 0.5
+    # ur_rtde's check that the pendant is in Remote Control: on for every real robot; the cell's
+    # assembly turns it off only for fake controllers (which have no pendant).
+    remote_control_check: bool = True
+
+    @model_validator(mode="after")
+    def _rate_fits_model(self):
+        arm = ur_model(self.model)
+        if self.rtde_frequency_hz > arm.max_rtde_hz:
+            raise ValueError(
+                f"rtde_frequency_hz={self.rtde_frequency_hz:g} is above what a {self.model} ({arm.series}) "
+                f"streams ({arm.max_rtde_hz:g} Hz); set rtde_frequency_hz <= {arm.max_rtde_hz:g} or the "
+                f"model the cell really has")
+        return self
 
 
 class PandaConfig(Section):

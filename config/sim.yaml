@@ -7,6 +7,9 @@ geometry:
   T_world_panda_base: {xyz: [0.0, 0.60, 0.0], rpy: [0.0, 0.0, -1.5707963267948966]}
 ur5:
   host: 127.0.0.2
+  # The simulated arm is a UR5e (e-Series, 500 Hz RTDE): the fake controller's default model, so the
+  # 2 ms servo loop is exercised. The seed cell's real arm is a CB3 UR5 (config/cell.yaml).
+  model: ur5e
   rtde_frequency_hz: 500
   joint_limits:
     q_min: [-6.2831, -6.2831, -3.1415, -6.2831, -6.2831, -6.2831]

@@ -17,12 +17,14 @@ thread. ``load_ur5()`` / ``load_panda()`` parse each URDF once per process and h
 out a fresh ``RobotModel`` (its own data) on every call.
 """
 
+import re
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from config.ur_models import UR_MODELS, ur_model
 from core.errors import ConfigError, SafetyStop
 from planning._checks import as_positive, as_transform, as_vector
 from planning.collision import Box, CollisionChecker, CollisionReport, attach_tool_boxes, table_box
@@ -32,6 +34,7 @@ __all__ = ["Box", "CollisionReport", "IKResult", "RobotModel", "load_panda", "lo
            "table_box", "URDF_DIR"]
 
 URDF_DIR = Path(__file__).parent / "urdf"
+_UR5_DH = UR_MODELS["ur5"].dh  # the values planning/urdf/ur5.urdf is written with
 
 # Slack when testing limits (rad): IK clamps exactly onto a limit, and float round
 # trips through a driver must not turn a clamped value into a safety stop.
@@ -178,23 +181,39 @@ def _narrowed(field: str, value, urdf: np.ndarray, model: pin.Model, *, lower: b
 
 
 @lru_cache(maxsize=None)
-def _parsed(urdf_name: str) -> tuple[pin.Model, pin.GeometryModel]:
+def _parsed(urdf_name: str, arm: str = "") -> tuple[pin.Model, pin.GeometryModel]:
     """Pinocchio model and collision geometry of a shipped URDF, parsed once per process.
 
-    Treated as read-only: every RobotModel copies the geometry model it modifies.
+    ``arm``: a UR model other than the shipped UR5 (config/ur_models.py); its DH lengths
+    replace the UR5's in the URDF text. Treated as read-only: every RobotModel copies
+    the geometry model it modifies.
     """
-    path = str(URDF_DIR / urdf_name)
-    model = pin.buildModelFromUrdf(path)
-    return model, pin.buildGeomFromUrdf(model, path, pin.COLLISION)
+    text = (URDF_DIR / urdf_name).read_text()
+    if arm:
+        text = _with_dh(text, ur_model(arm).dh)
+    model = pin.buildModelFromXML(text)
+    return model, pin.buildGeomFromUrdfString(model, text, pin.COLLISION)
 
 
-def load_ur5(*, q_min=None, q_max=None, dq_max=None, tool_boxes=()) -> RobotModel:
-    """The UR5 (frames ``base`` -> ``tool0``); limits may be narrowed by the config.
+def _with_dh(urdf: str, dh: dict[str, float]) -> str:
+    """The UR5 URDF with another arm's DH lengths wherever it holds the UR5's (joint origins,
+    the shoulder column). The collision cylinders keep the UR5's sizes: close for the UR5e,
+    too small for the UR10s (documented in docs/kinematics.md)."""
+    for key, value in dh.items():
+        pattern = re.compile(r"(?<![\d.])" + re.escape(repr(_UR5_DH[key])) + r"(?!\d)")
+        urdf, count = pattern.subn(repr(value), urdf)
+        if not count:
+            raise ConfigError(f"planning/urdf/ur5.urdf no longer holds the UR5's {key} = {_UR5_DH[key]}")
+    return urdf
 
-    ``tool_boxes``: ``Box`` shapes posed in ``tool0`` (gripper, fingers) that then take
-    part in self and obstacle collision checks.
+
+def load_ur5(*, q_min=None, q_max=None, dq_max=None, tool_boxes=(), model: str = "ur5") -> RobotModel:
+    """The UR arm ``model`` (frames ``base`` -> ``tool0``); limits may be narrowed by the config.
+
+    ``model``: ``ur5.model`` (ur5, ur5e, ur10, ur10e). ``tool_boxes``: ``Box`` shapes posed
+    in ``tool0`` (gripper, fingers) that then take part in self and obstacle collision checks.
     """
-    model, geom = _parsed("ur5.urdf")
+    model, geom = _parsed("ur5.urdf", "" if model == "ur5" else model)
     return RobotModel(model, geom, base_frame="base", tool_frame="tool0", q_min=q_min,
                       q_max=q_max, dq_max=dq_max, tool_boxes=tool_boxes)
 

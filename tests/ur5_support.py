@@ -1,7 +1,8 @@
 """Shared pieces of the UR5 tests: a fake controller per module and a config pointing at it.
 
 Every module uses its own loopback address (127.0.0.N), so modules can run in parallel;
-ur_rtde skips its remote-control check for them through FLAG_DISABLE_REMOTE_CONTROL_CHECK.
+The fakes have no pendant, so their configs set ``remote_control_check: False`` (ur_rtde then
+passes FLAG_DISABLE_REMOTE_CONTROL_CHECK); the driver keeps the check on by default.
 """
 
 import time
@@ -14,7 +15,8 @@ from sim_fakes.ur5 import FakeURProcess
 # than the cell's (10 Hz, 50 ms): tests run without real-time scheduling next to other work, where a
 # 100 ms scheduling gap is no fault.
 TEST_UR5 = {"connect_timeout_s": 2.0, "reconnect_backoff_s": 0.05, "recovery_timeout_s": 5.0,
-            "link_release_timeout_s": 4.0, "watchdog_min_frequency_hz": 4.0, "liveness_timeout_s": 0.2}
+            "link_release_timeout_s": 4.0, "watchdog_min_frequency_hz": 4.0, "liveness_timeout_s": 0.2,
+            "remote_control_check": False}
 
 
 def ur5_config(sim_config, host: str, **overrides):

@@ -99,7 +99,12 @@ class Liveness:
 class Link:
     """ur_rtde receive + control interfaces to ``host``. Not thread-safe (nor is ur_rtde's)."""
 
-    def __init__(self, host: str, *, frequency_hz: float, connect_timeout_s: float, liveness_timeout_s: float):
+    def __init__(self, host: str, *, frequency_hz: float, connect_timeout_s: float, liveness_timeout_s: float,
+                 remote_control_check: bool = True):
+        """``remote_control_check``: ur_rtde's check that the pendant is in Remote Control. Keep it on
+        for real robots (a robot in Local mode then fails here with ur_rtde's "enable remote control");
+        only the assembly turns it off, for fake controllers on 127.0.0.N (the check needs a real
+        pendant's dashboard)."""
         self.host = host
         self.liveness = Liveness(liveness_timeout_s)
         self.lost = ""  # why the link was declared lost; "" while usable
@@ -114,13 +119,20 @@ class Link:
         self.recv = call_with_deadline(
             lambda: rtde_receive.RTDEReceiveInterface(host, frequency_hz, RECEIVE_VARIABLES),
             connect_timeout_s, f"{what} RTDEReceiveInterface()")
+        flags = FLAG_UPLOAD_SCRIPT | (0 if remote_control_check else FLAG_DISABLE_REMOTE_CONTROL_CHECK)
         try:
             self.ctrl = call_with_deadline(
-                lambda: rtde_control.RTDEControlInterface(
-                    host, frequency_hz, FLAG_UPLOAD_SCRIPT | FLAG_DISABLE_REMOTE_CONTROL_CHECK),
+                lambda: rtde_control.RTDEControlInterface(host, frequency_hz, flags),
                 connect_timeout_s, f"{what} RTDEControlInterface()")
-        except Exception:
+        except RuntimeError as e:
             self.recv = None  # just connected and healthy: its destructor returns promptly
+            if "remote control" in str(e).lower():
+                raise DeviceError(f"{what} the robot is in Local mode ({e}): switch the teach pendant to "
+                                  "Remote Control (PolyScope: the mode icon, top right; enable it once under "
+                                  "Settings > System > Remote Control)") from e
+            raise
+        except Exception:
+            self.recv = None
             raise
         # ur_rtde's receive threads (one per interface), for callers that set their priority.
         self.io_thread_ids = sorted(_thread_ids() - threads_before)

@@ -45,7 +45,7 @@ class UR5RTDEArm(Arm):
         super().__init__(name)
         self.config = config
         lim = config.joint_limits
-        self.model = model or load_ur5(q_min=lim.q_min, q_max=lim.q_max, dq_max=lim.dq_max)
+        self.model = model or load_ur5(q_min=lim.q_min, q_max=lim.q_max, dq_max=lim.dq_max, model=config.model)
         self.limits = MotionLimits(lim.dq_max, lim.ddq_max, lim.dddq_max, lim.q_min, lim.q_max,
                                    tuple(self.model.joint_names))
         self.dt = 1.0 / config.rtde_frequency_hz
@@ -57,7 +57,8 @@ class UR5RTDEArm(Arm):
     def _connect(self) -> None:
         c = self.config
         self.link = Link(c.host, frequency_hz=c.rtde_frequency_hz, connect_timeout_s=c.connect_timeout_s,
-                         liveness_timeout_s=c.liveness_timeout_s)
+                         liveness_timeout_s=c.liveness_timeout_s,
+                         remote_control_check=c.remote_control_check)
 
     def _close(self) -> None:
         self._end_stream()

@@ -1,5 +1,7 @@
 """A fake UR5 controller process: RTDE (30004), dashboard (29999) and script (30003)
-servers on one loopback address, a kinematic UR5 stepping at 500 Hz, and a fault port.
+servers on one loopback address, a kinematic UR arm (``--model``, default ur5e) stepping at
+its model's RTDE rate (CB3 125 Hz, e-Series 500 Hz), and a fault port. A CB3 asked for more
+than 125 Hz streams at 125 Hz (the real controller's answer to that is unverified).
 
     python -m sim_fakes.ur5.controller --host 127.0.0.2 [--lifetime-s 120]
 
@@ -27,6 +29,7 @@ import struct
 import sys
 import time
 
+from config.ur_models import UR_MODELS
 from sim_fakes.ur5 import rtde_wire as wire
 from sim_fakes.ur5.rtde_wire import Package
 from sim_fakes.ur5.state import FakeURController
@@ -54,7 +57,7 @@ class Conn:
 
 
 class FakeURServer:
-    """Sockets, the 500 Hz tick and fault injection around a ``FakeURController``."""
+    """Sockets, the model-rate tick and fault injection around a ``FakeURController``."""
 
     def __init__(self, host: str, controller: FakeURController, *, fault_port: int = FAULT_PORT,
                  lifetime_s: float = 0.0, mute: bool = False):
@@ -351,6 +354,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="how long after a protective stop it may be unlocked (PolyScope: 5 s)")
     p.add_argument("--mute", action="store_true", help="accept connections but never answer (a hung controller)")
     p.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority for the tick (0: normal)")
+    p.add_argument("--local-mode", action="store_true", help="the pendant is in Local mode (not remote control)")
+    p.add_argument("--model", default="ur5e", choices=sorted(UR_MODELS),
+                   help="the arm it plays: RTDE rate (CB3 125 Hz, e-Series 500 Hz), versions, kinematics")
     args = p.parse_args(argv)
     if args.exit_with_parent:
         _exit_with_parent()
@@ -359,7 +365,9 @@ def main(argv: list[str] | None = None) -> int:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
         except (PermissionError, OSError) as e:
             print(f"fake_ur_controller: SCHED_FIFO not permitted ({e}); running normally", file=sys.stderr)
-    server = FakeURServer(args.host, FakeURController(pstop_unlock_delay_s=args.pstop_unlock_delay_s),
+    ctrl = FakeURController(model=args.model, pstop_unlock_delay_s=args.pstop_unlock_delay_s)
+    ctrl.remote_control = not args.local_mode
+    server = FakeURServer(args.host, ctrl,
                           fault_port=args.fault_port, lifetime_s=args.lifetime_s, mute=args.mute)
     signal.signal(signal.SIGTERM, lambda *_: setattr(server, "quit", True))
     signal.signal(signal.SIGINT, lambda *_: setattr(server, "quit", True))

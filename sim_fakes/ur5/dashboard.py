@@ -62,8 +62,8 @@ def _program_state(c: FakeURController) -> str:
 _EXACT = {
     "polyscopeversion": _polyscope,
     "get serial number": lambda c: SERIAL_NUMBER,
-    "is in remote control": lambda c: "true",
-    "get robot model": lambda c: "UR5",
+    "is in remote control": lambda c: "true" if c.remote_control else "false",
+    "get robot model": lambda c: c.arm.robot_model,
     "robotmode": lambda c: f"Robotmode: {ROBOT_MODES.get(c.robot_mode, 'RUNNING')}",
     "safetymode": lambda c: f"Safetymode: {SAFETY_MODES.get(c.safety_mode, 'FAULT')}",
     "safetystatus": lambda c: f"Safetystatus: {SAFETY_MODES.get(c.safety_mode, 'FAULT')}",

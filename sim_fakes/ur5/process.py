@@ -25,12 +25,15 @@ class FakeURProcess:
     """One ``python -m sim_fakes.ur5.controller`` bound to ``host`` (127.0.0.N)."""
 
     def __init__(self, host: str, *, lifetime_s: float = 120.0, pstop_unlock_delay_s: float = 0.2,
-                 mute: bool = False, rt_priority: int = 0, fault_port: int = FAULT_PORT):
+                 mute: bool = False, rt_priority: int = 0, fault_port: int = FAULT_PORT, model: str = "ur5e",
+                 local_mode: bool = False):
         self.host, self.fault_port = host, fault_port
-        self.args = ["--host", host, "--fault-port", str(fault_port), "--lifetime-s", str(lifetime_s),
+        self.args = ["--host", host, "--model", model, "--fault-port", str(fault_port), "--lifetime-s", str(lifetime_s),
                      "--pstop-unlock-delay-s", str(pstop_unlock_delay_s), "--exit-with-parent"]
         if mute:
             self.args.append("--mute")
+        if local_mode:
+            self.args.append("--local-mode")
         if rt_priority:
             self.args += ["--rt-priority", str(rt_priority)]
         self.proc: subprocess.Popen | None = None

@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from core.transforms import T_to_rotvec
+from config.ur_models import ur_model
 from planning.kinematics import load_ur5
 from sim_fakes.ur5.rtde_wire import register_of
 from sim_fakes.ur5.motion import MotionFault, UR5Motion
@@ -30,11 +31,13 @@ UR5_HOME = (np.pi / 2, -1.9, 1.9, -1.57, -1.5708, 0.0)  # the simulated cell's U
 class FakeURController:
     """A kinematic UR5 behind a PolyScope-5-like controller, advanced by ``tick()``."""
 
-    def __init__(self, q0=UR5_HOME, *, dt: float = 0.002, pstop_unlock_delay_s: float = 5.0,
-                 version: tuple[int, int, int, int] = (5, 11, 1, 108318)):
-        self.dt, self.version = dt, version
-        self.model = load_ur5()
-        self.motion = UR5Motion(self.model, q0, dt)
+    def __init__(self, q0=UR5_HOME, *, model: str = "ur5e", pstop_unlock_delay_s: float = 5.0):
+        # ``model`` (config/ur_models.py) sets the tick (its RTDE rate), versions and kinematics
+        self.arm = ur_model(model)
+        self.dt, self.version = 1.0 / self.arm.max_rtde_hz, self.arm.controller_version
+        self.model = load_ur5(model=model)
+        self.remote_control = True  # the pendant's Remote/Local mode (dashboard `is in remote control`)
+        self.motion = UR5Motion(self.model, q0, self.dt)
         self.regs = Registers()
         self.robot_mode, self.safety_mode, self.runtime_state = RUNNING, NORMAL, STOPPED
         self.script: ControlScript | None = None

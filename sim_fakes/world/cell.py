@@ -41,7 +41,7 @@ class SimCell:
         self.T_world_panda_base = config.geometry.T_world_panda_base.matrix()
         self.T_tool0_gripper = config.ur5.T_tool0_gripper.matrix()
         self.T_flange_camera = config.panda.T_flange_camera.matrix()
-        self.ur5 = SimArm("ur5", load_ur5(**_limits(config.ur5.joint_limits)), config.ur5.joint_limits, self.clock, UR5_HOME,
+        self.ur5 = SimArm("ur5", load_ur5(**_limits(config.ur5.joint_limits), model=config.ur5.model), config.ur5.joint_limits, self.clock, UR5_HOME,
                           servo_dt_s=1.0 / config.ur5.rtde_frequency_hz)
         self.panda = SimArm("panda", load_panda(**_limits(config.panda.joint_limits)), config.panda.joint_limits, self.clock, PANDA_HOME)
         self.gripper = SimGripper(config.gripper, self.world, self.T_world_gripper, self.clock)
