@@ -22,6 +22,7 @@ from pymodbus.exceptions import ConnectionException, ModbusException, ModbusIOEx
 from config.schema import GripperConfig
 from core.errors import DeviceError, DeviceTimeout, SafetyStop
 from drivers.gripper import tables as R
+from drivers.serial_port import resolve_serial_port
 from drivers.interfaces import Gripper, GripperStatus, Health, ObjectDetection
 from drivers.gripper.modbus_rtu import bytes_to_registers, registers_to_bytes
 
@@ -64,8 +65,10 @@ def decode_status(data: bytes, stroke_m: float, t_ns: int) -> GripperStatus:
 class RobotiqGripper(Gripper):
     """The 2F-140 on an RS-485 adapter; ``config.port`` may be any pyserial URL."""
 
-    def __init__(self, config: GripperConfig, name: str = "robotiq", *, retries: int = 1):
+    def __init__(self, config: GripperConfig, name: str = "robotiq", *, retries: int = 1, comports=None):
+        """``comports``: the port lister for opening by ``serial_number`` (default pyserial's)."""
         super().__init__(name)
+        self.comports = comports
         self.config, self.stroke_m, self.retries = config, config.stroke_m, retries
         self._client: ModbusSerialClient | None = None
         self._last_position = 0
@@ -74,11 +77,12 @@ class RobotiqGripper(Gripper):
 
     def _connect(self) -> None:
         c = self.config
-        self._client = ModbusSerialClient(c.port, framer=FramerType.RTU, baudrate=c.baudrate, bytesize=8,
+        path = resolve_serial_port(self.name, "gripper", c.port, c.serial_number, comports=self.comports)
+        self._client = ModbusSerialClient(path, framer=FramerType.RTU, baudrate=c.baudrate, bytesize=8,
                                           parity="N", stopbits=1, timeout=c.modbus_timeout_s, retries=self.retries)
         if not self._client.connect():
             self._client = None
-            raise DeviceError(f"{self.name}: cannot open {c.port}; check the RS-485 adapter is plugged in, "
+            raise DeviceError(f"{self.name}: cannot open {path}; check the RS-485 adapter is plugged in, "
                               f"gripper.serial_number matches it and you are in the dialout group (cell doctor)")
 
     def _close(self) -> None:

@@ -23,6 +23,7 @@ import serial
 
 from config.schema import FingerGeometry, TactileSensorConfig
 from core.errors import ConfigError, DeviceError, DeviceTimeout
+from drivers.serial_port import resolve_serial_port
 from drivers.tactile.contactile import tables as T
 from drivers.tactile.contactile.framing import ContactileFrame, FrameParser
 from drivers.tactile.reader import Normaliser, RawSample
@@ -57,8 +58,12 @@ class ContactileSensor(StreamingTactileSensor):
 
     units = "newton"
 
-    def __init__(self, config: TactileSensorConfig, finger: FingerGeometry, normaliser: Normaliser, **kwargs):
+    def __init__(self, config: TactileSensorConfig, finger: FingerGeometry, normaliser: Normaliser, *,
+                 section: str = "tactile", comports=None, **kwargs):
+        """``section``: the config path named in errors (e.g. ``tactile.1``); ``comports``: the port
+        lister for opening by serial number (default pyserial's ``list_ports.comports``)."""
         super().__init__(config, finger, normaliser, **kwargs)
+        self.section, self.comports = section, comports
         self._pad_sizes = [p.rows * p.cols for p in config.pads]
         self._pillar_bits = np.concatenate([np.arange(n) for n in self._pad_sizes])
         self._serial: serial.Serial | None = None
@@ -75,13 +80,16 @@ class ContactileSensor(StreamingTactileSensor):
     # --- transport ------------------------------------------------------------------
 
     def _open_transport(self) -> None:
-        if not self.config.port:
-            raise ConfigError(f"tactile {self.name}: set `port` (e.g. /dev/ttyACM0)")
+        c = self.config
+        if not c.port and not c.serial_number:
+            raise ConfigError(f"tactile {self.name}: set `serial_number` (or `port`, e.g. /dev/ttyACM0)")
+        path = resolve_serial_port(f"tactile {self.name}", self.section, c.port, c.serial_number,
+                                   comports=self.comports)
         try:
-            self._serial = serial.serial_for_url(self.config.port, baudrate=self.config.serial_baudrate,
-                                                 timeout=READ_POLL_S, exclusive=True)
+            self._serial = serial.serial_for_url(path, baudrate=c.serial_baudrate, timeout=READ_POLL_S,
+                                                 exclusive=True)
         except (serial.SerialException, OSError, ValueError) as exc:
-            raise DeviceError(f"{self.name}: cannot open {self.config.port}: {exc}; check the controller is "
+            raise DeviceError(f"{self.name}: cannot open {path}: {exc}; check the controller is "
                               f"plugged in and you are in the dialout group (cell doctor)") from exc
         self._parser = FrameParser(self.counters)
         self._pending.clear()

@@ -19,6 +19,7 @@ import serial
 
 from config.schema import FingerGeometry, TactileSensorConfig
 from core.errors import ConfigError, DeviceError
+from drivers.serial_port import resolve_serial_port
 from drivers.tactile.xela import tables as T
 from drivers.tactile.reader import FrameCounters, Normaliser, RawSample
 from drivers.tactile.stream import StreamingTactileSensor
@@ -84,11 +85,14 @@ class TaxelAssembler:
         return out
 
 
-def open_can_bus(config: TactileSensorConfig, *, slcan_settle_s: float = 2.0) -> can.BusABC:
-    """The python-can bus a XELA sensor's config names; DeviceError with a fix hint on failure."""
+def open_can_bus(config: TactileSensorConfig, *, slcan_settle_s: float = 2.0, comports=None) -> can.BusABC:
+    """The python-can bus a XELA sensor's config names; DeviceError with a fix hint on failure.
+
+    An slcan adapter is found by ``serial_number`` when one is set (``comports``: the port lister)."""
     interface = config.can_interface
     if interface == "slcan":
-        channel = config.can_channel or config.port
+        channel = config.can_channel or resolve_serial_port(f"tactile {config.name}", "tactile", config.port,
+                                                            config.serial_number, comports=comports)
         if not channel:
             raise ConfigError(f"tactile {config.name}: slcan needs `port` (e.g. /dev/ttyUSB1) or `can_channel`")
         if "://" not in channel:
@@ -113,8 +117,9 @@ class XelaCanSensor(StreamingTactileSensor):
     units = "counts"
 
     def __init__(self, config: TactileSensorConfig, finger: FingerGeometry, normaliser: Normaliser, *,
-                 slcan_settle_s: float = 2.0, **kwargs):
+                 slcan_settle_s: float = 2.0, comports=None, **kwargs):
         super().__init__(config, finger, normaliser, **kwargs)
+        self.comports = comports  # the port lister for finding the slcan adapter by serial number
         if self.layout.count > T.MAX_TAXELS:
             raise ConfigError(f"tactile {config.name}: {self.layout.count} taxels exceed the CAN id range "
                               f"({T.MAX_TAXELS})")
@@ -124,7 +129,7 @@ class XelaCanSensor(StreamingTactileSensor):
         self._seq = 0
 
     def _open_transport(self) -> None:
-        self._bus = open_can_bus(self.config, slcan_settle_s=self.slcan_settle_s)
+        self._bus = open_can_bus(self.config, slcan_settle_s=self.slcan_settle_s, comports=self.comports)
         self._assembler = TaxelAssembler(self.layout.count, self.counters)
 
     def _close_transport(self) -> None:
