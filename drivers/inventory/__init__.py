@@ -5,6 +5,8 @@ from core.exports import lazy_exports
 _EXPORTS = {
     "camera_findings": "camera",
     "network_findings": "network",
+    "device_findings": "device_probes",
+    "panda_bridge_finding": "panda_probe",
     "SerialPort": "serial_ports",
     "list_serial_ports": "serial_ports",
     "serial_findings": "serial_ports",

@@ -9,6 +9,7 @@ import usb.core
 from config.loader import load_config, shipped_path
 from controller.cli import main
 from controller.commands.doctor import run_doctor
+from drivers.inventory import network_findings
 from sim_fakes.inventory import FakeUsbDevice, fake_usb_find
 
 FTDI = (0x0403, 0x6015)
@@ -36,8 +37,9 @@ def _usb(accessible=True):
 
 
 def _doctor(config, **overrides):
-    kwargs = dict(comports=_ports(), usb_find=_usb(), connect=lambda host, port, timeout: None,
-                  find_library=lambda name: f"/usr/lib/lib{name}.so", access=lambda path, mode: True)
+    # inventory only: the protocol probes run against real fakes in test_doctor_probes.py
+    kwargs = dict(comports=_ports(), usb_find=_usb(), find_library=lambda name: f"/usr/lib/lib{name}.so",
+                  access=lambda path, mode: True, network=False, devices=False)
     kwargs.update(overrides)
     return run_doctor(config, **kwargs)
 
@@ -97,13 +99,14 @@ def test_unreachable_services_are_reported(cell_config):
     def refuse(host, port, timeout):
         raise ConnectionRefusedError(111, "Connection refused")
 
-    failed = _failed(_doctor(cell_config, connect=refuse))
-    assert "192.168.1.10:30004" in failed["ur5 rtde"].detail and "pendant" in failed["ur5 rtde"].fix
+    failed = {f.name: f for f in network_findings(cell_config, refuse) if not f.ok}
+    assert "192.168.1.10:30004" in failed["ur5 rtde"].detail and "power the UR5" in failed["ur5 rtde"].fix
+    assert "nothing answers" in failed["ur5 dashboard"].detail
 
 
 def test_cli_doctor_prints_json_for_the_simulated_cell(capsys):
     # no TCP probes: a colleague's fake UR controller may be listening on the sim config's address
-    rc = main(["doctor", "--config", str(shipped_path("sim")), "--json", "--skip-network"])
+    rc = main(["doctor", "--config", str(shipped_path("sim")), "--json", "--skip-network", "--skip-devices"])
     report = json.loads(capsys.readouterr().out)
     names = [f["name"] for f in report["findings"]]
     assert rc == 0 and "ur5 rtde" not in names
