@@ -2,9 +2,10 @@
 
 Written against pylibfranka 0.21's API (``Robot(ip, RealtimeConfig)``, ``read_once()``,
 ``start_joint_position_control(ControllerMode)`` -> ``readOnce()`` / ``writeOnce()``,
-``automatic_error_recovery()``, ``Gripper``); it cannot run without a robot, so
-tests cover only the state conversion (``drivers/panda/libfranka_state.py``) and the
-missing-package error.
+``automatic_error_recovery()``, ``Gripper``). The tests and ``cell bench franka_loop``
+run it against a stand-in of those bindings with a simulated 1 kHz controller
+(``sim_fakes/panda/pylibfranka_standin.py``), handed in as ``module=``; the real
+module is imported only when none is given.
 
 One control thread owns the Robot: idle, it reads the state (``read_once``, ~1 kHz);
 while the motion generator has a motion, it runs a joint-position control session at
@@ -56,9 +57,11 @@ class LibfrankaBackend(PandaBackend):
     name = "libfranka"
 
     def __init__(self, robot_ip: str, limits: MotionLimits, *, servo_timeout_s: float, realtime: bool = True,
-                 use_gripper: bool = True):
+                 use_gripper: bool = True, module=None):
+        """``module``: the pylibfranka bindings to use (default: import the installed ones)."""
         super().__init__(limits, servo_timeout_s=servo_timeout_s)
         self.robot_ip, self.realtime, self.use_gripper = robot_ip, realtime, use_gripper
+        self._module = module
         self._fr = self.robot = self.hand = None
         self._rs, self._rs_t_ns = None, 0
         self._gripper = (float("nan"), False)
@@ -68,7 +71,7 @@ class LibfrankaBackend(PandaBackend):
 
     # -- lifecycle --------------------------------------------------------------------
     def start(self) -> None:
-        fr = self._fr = import_pylibfranka()
+        fr = self._fr = self._module or import_pylibfranka()
         rt = fr.RealtimeConfig.kEnforce if self.realtime else fr.RealtimeConfig.kIgnore
         try:
             self.robot = fr.Robot(self.robot_ip, rt)
