@@ -34,11 +34,25 @@ def _cmd_sim_snapshot(args) -> int:
 
 def _cmd_run(args) -> int:
     if not args.sim:
-        raise CellError(
-            "the real cell cannot run a cycle yet: its device drivers (tactile, gripper, arms, camera) "
-            "are not built; run `cell run --sim` for the simulated cell"
-        )
+        return _refuse_real_run(args.config)
     return _cmd_sim_snapshot(args)
+
+
+def _refuse_real_run(config_path: str | None) -> int:
+    """``cell run`` without ``--sim``: check the config it names, then say exactly what is missing."""
+    from config.loader import load_config, shipped_path
+
+    path = config_path or str(shipped_path("cell"))
+    config = load_config(path)  # a bad or missing file is a ConfigError naming it
+    devices = [f"ur5 ({config.ur5.model} at {config.ur5.host})", f"panda bridge ({config.panda.bridge_endpoint})",
+               f"gripper ({config.gripper.serial_number or config.gripper.port})"]
+    devices += [f"tactile {t.name} ({t.transport})" for t in config.tactile] + [f"camera ({config.camera.kind})"]
+    raise CellError(
+        f"{path} is valid and every device it names has a driver ({', '.join(devices)}), but the real-cell "
+        "cycle is not built yet: the assembly that builds these drivers behind SafeArm and the supervisor "
+        "that runs the declutter/explore/reconstruct/estimate/calibrate phases on them are missing. "
+        f"Check the devices with `cell doctor --config {path}`; run the cycle on the simulated cell with "
+        "`cell run --sim`")
 
 
 def bench_names() -> list[str]:
@@ -70,7 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     ):
         p = sub.add_parser(name, help=helptext)
         p.add_argument("--sim", action="store_true", help="use the simulated cell (config/sim.yaml)")
-        p.add_argument("--config", default=None, help="config file (default: the shipped sim.yaml)")
+        p.add_argument("--config", default=None,
+                       help="config file (default: the shipped sim.yaml with --sim, cell.yaml without)")
         p.add_argument("--seed", type=int, default=None, help="scene seed (default: simulation.seed)")
         p.add_argument("--out", default="runs/latest", help="run directory to write")
         p.add_argument("--camera-replay", default=None, metavar="DIR",
