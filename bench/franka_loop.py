@@ -15,7 +15,9 @@ p50/p99/max, late cycles (period > 1.5 ms) and lost setpoints (writeOnce after t
 import argparse
 import json
 import math
+import multiprocessing
 import os
+import sys
 import threading
 import time
 
@@ -74,28 +76,20 @@ def bridge_loop(seconds: float, state_hz: float, servo_hz: float) -> dict:
     stop = threading.Event()
     server = threading.Thread(target=bridge.run, args=(stop,), name="bridge", daemon=True)
     server.start()
-    with zenoh.open(peer_config(connect=[endpoint])) as session:
-        deadline = time.monotonic() + 10.0
-        while bridge.counters["published"] == 0:  # a get before the first state has no answer
-            if time.monotonic() > deadline:
-                raise TimeoutError("the bridge did not start within 10 s")
-            time.sleep(0.01)
-        robot = backend.robot  # kept: close() lets go of it
-        servo = session.declare_publisher(key(prefix, "servo"))
-        q0 = np.array(standin.Q_START)
-        t0 = time.monotonic()
-        next_t, seq, gets = t0, 0, 0
-        while time.monotonic() - t0 < seconds:
-            now = time.monotonic()
-            if now >= next_t:
-                seq += 1
-                servo.put(encode_servo(seq, q0 + 0.1 * math.sin(2 * math.pi * 0.5 * (now - t0))))
-                next_t += 1.0 / servo_hz
-            if seq % 2 == 0:
-                session.get(key(prefix, "state"), timeout=0.5).recv()
-                gets += 1
-            time.sleep(0.0005)
-        phase = backend.motion.phase
+    deadline = time.monotonic() + 10.0
+    while bridge.counters["published"] == 0:  # a get before the first state has no answer
+        if time.monotonic() > deadline:
+            raise TimeoutError("the bridge did not start within 10 s")
+        time.sleep(0.01)
+    robot = backend.robot  # kept: close() lets go of it
+    # the supervisor side runs in its own process, as on the cell: only the bridge's threads share this one
+    ctx = multiprocessing.get_context("spawn")
+    counts = ctx.Queue()
+    client = ctx.Process(target=_supervisor_side, args=(endpoint, prefix, seconds, servo_hz, counts))
+    client.start()
+    seq, gets = counts.get(timeout=seconds + 30.0)
+    client.join(5.0)
+    phase = backend.motion.phase
     stop.set()
     server.join(5.0)
     result = summary(robot.cycles)
@@ -104,16 +98,39 @@ def bridge_loop(seconds: float, state_hz: float, servo_hz: float) -> dict:
     return result
 
 
+def _supervisor_side(endpoint: str, prefix: str, seconds: float, servo_hz: float, counts) -> None:
+    """Stream servo setpoints (a slow sine) and get the state every other setpoint."""
+    with zenoh.open(peer_config(connect=[endpoint])) as session:
+        servo = session.declare_publisher(key(prefix, "servo"))
+        q0, t0 = np.array(standin.Q_START), time.monotonic()
+        next_t, seq, gets = t0, 0, 0
+        while time.monotonic() - t0 < seconds:
+            now = time.monotonic()
+            if now >= next_t:
+                seq += 1
+                servo.put(encode_servo(seq, q0 + 0.1 * math.sin(2 * math.pi * 0.5 * (now - t0))))
+                next_t += 1.0 / servo_hz
+                if seq % 2 == 0:
+                    session.get(key(prefix, "state"), timeout=0.5).recv()
+                    gets += 1
+            time.sleep(max(0.0, min(next_t - time.monotonic(), 0.002)))
+    counts.put((seq, gets))
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="cell bench franka_loop", description=__doc__.split("\n\n")[0])
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--state-hz", type=float, default=1000.0)
     p.add_argument("--servo-hz", type=float, default=500.0)
     p.add_argument("--baseline", action="store_true", help="run the bare loop first and report the ratio")
+    p.add_argument("--switch-interval-s", type=float, default=None,
+                   help="sys.setswitchinterval for the bridge process (CPython default 0.005 s)")
     p.add_argument("--seed", type=int, default=0, help="unused (the run is deterministic in its inputs)")
     p.add_argument("--json", default=None, help="also write the result to this file")
     args = p.parse_args(argv)
-    out = {"load_average": os.getloadavg()}
+    if args.switch_interval_s is not None:
+        sys.setswitchinterval(args.switch_interval_s)
+    out = {"load_average": os.getloadavg(), "switch_interval_s": sys.getswitchinterval()}
     if args.baseline:
         out["bare"] = bare_loop(args.seconds)
     out["bridge"] = bridge_loop(args.seconds, args.state_hz, args.servo_hz)
