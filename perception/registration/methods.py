@@ -1,27 +1,8 @@
-"""What every registration method returns to the entry point, and their registry."""
-
-from dataclasses import dataclass, field
-from typing import Protocol
-
-import numpy as np
+"""The registry of registration methods: name -> function (see ``method_output``)."""
 
 from core.errors import PerceptionError
 
-
-@dataclass
-class MethodOutput:
-    """A method's raw answer: ``T`` is ``T_scene_model``; scale per model axis."""
-
-    T: np.ndarray
-    scale: np.ndarray
-    iterations: int
-    converged: bool
-    info: dict = field(default_factory=dict)
-
-
-class Method(Protocol):
-    def __call__(self, model: np.ndarray, scene: np.ndarray, *, estimate_scale: bool,
-                 rng: np.random.Generator, **options) -> MethodOutput: ...
+from .method_output import Method
 
 
 def _load() -> dict[str, Method]:
@@ -34,13 +15,14 @@ def _load() -> dict[str, Method]:
         "icp": icp.register_icp,
         "sa_icp": icp.register_sa_icp,
         "sicp": sicp.register_sicp,
+        "sa_sicp": sicp.register_sa_sicp,
         "cpd": cpd.register_cpd,
         "ransac_fpfh": open3d_global.register_ransac_fpfh,
         "fgr": open3d_global.register_fgr,
     }
 
 
-METHOD_NAMES = ("stiqf", "icp", "sa_icp", "sicp", "cpd", "ransac_fpfh", "fgr")
+METHOD_NAMES = ("stiqf", "icp", "sa_icp", "sicp", "sa_sicp", "cpd", "ransac_fpfh", "fgr")
 
 
 def get_method(name: str) -> Method:
