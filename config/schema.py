@@ -333,28 +333,32 @@ class ExplorationConfig(Section):
     voxel_m: Annotated[float, Field(gt=0.001, le=0.05)] = 0.005
     region_margin_m: Annotated[float, Field(ge=0)] = 0.03  # grid box around the target's extent
     # Log-odds per observation (free < 0 < occupied) and the clamp that keeps cells revisable.
-    log_odds_free: Annotated[float, Field(lt=0)] = -0.85
-    log_odds_occupied: Annotated[float, Field(gt=0)] = 1.4
-    log_odds_touch_occupied: Annotated[float, Field(gt=0)] = 3.0
-    log_odds_touch_free: Annotated[float, Field(lt=0)] = -2.0
+    log_odds_free: Annotated[float, Field(lt=0)] = -2.5
+    log_odds_occupied: Annotated[float, Field(gt=0)] = 4.0
+    log_odds_touch_occupied: Annotated[float, Field(gt=0)] = 6.0
+    log_odds_touch_free: Annotated[float, Field(lt=0)] = -4.5
     log_odds_clamp: PositiveFloat = 6.0
     prior_occupancy: Annotated[float, Field(gt=0, lt=1)] = 0.2  # most of the box is free space
     # A camera hit occupies the cells within this many depth-noise sigmas of the return.
     hit_sigmas: PositiveFloat = 2.0
+    depth_sigma_0_m: Annotated[float, Field(ge=0)] = 0.0012  # the camera's depth noise, sigma(z) = s0 + k z^2
+    depth_sigma_k_per_m: Annotated[float, Field(ge=0)] = 0.0015
+    view_stride_px: Annotated[int, Field(ge=1)] = 2  # every n-th pixel row and column integrated
     view_radius_m: PositiveFloat = 0.55
     view_candidates: Annotated[int, Field(ge=1, le=2000)] = 120
     view_elevation_deg: Annotated[list[float], Field(min_length=2, max_length=2)] = [25.0, 80.0]
     touch_grid_m: PositiveFloat = 0.03  # spacing of touch approach lines (the seed's 3 cm grid)
     touch_standoff_m: PositiveFloat = 0.02
-    touch_speed_m_s: PositiveFloat = 0.05
+    touch_speed_m_s: PositiveFloat = 0.1  # 0.2 mm per 500 Hz period: 0.4 N more per step on the fake taxels
     touch_clearance_m: Annotated[float, Field(ge=0)] = 0.004  # finger body to any other object
     # Energy cost D(a) of one action (bits) and the view gain's weight on a transparent target.
     view_cost: Annotated[float, Field(ge=0)] = 2.0
     touch_cost: Annotated[float, Field(ge=0)] = 10.0
-    transparent_view_weight: Annotated[float, Field(ge=0, le=1)] = 0.02
+    transparent_view_weight: Annotated[float, Field(ge=0, le=1)] = 0.002
     min_net_gain: float = 5.0  # stop when the best expected gain minus cost falls below this
     budget_views: Annotated[int, Field(ge=0)] = 3
     budget_touches: Annotated[int, Field(ge=0)] = 5
+    budget_views_transparent: Annotated[int, Field(ge=0)] = 0
     budget_touches_transparent: Annotated[int, Field(ge=0)] = 20
     score_rays_per_view: Annotated[int, Field(ge=16)] = 900  # virtual beams per view when scoring
 

@@ -69,30 +69,50 @@ def sweep_bundle(pad_points_world: np.ndarray, direction_world: np.ndarray, trav
     return BeamBundle(pts, np.tile(d, (len(pts), 1)), np.full(len(pts), float(travel_m)), np.ones(len(pts)))
 
 
+class GainScorer:
+    """Scores a fixed set of bundles against a grid whose cells change between decisions.
+
+    The beams' geometry is fixed, so the cells each beam crosses are traced once
+    here; a decision only gathers the current probabilities along them.
+    """
+
+    def __init__(self, grid: OccupancyGrid, bundles: list[BeamBundle]):
+        self.grid, self.n = grid, len(bundles)
+        sizes = np.array([len(b) for b in bundles], int)
+        self.owner = np.repeat(np.arange(self.n), sizes)
+        live = [b for b in bundles if len(b)]
+        origins = np.vstack([b.origins for b in live]) if live else np.zeros((0, 3))
+        dirs = np.vstack([b.dirs for b in live]) if live else np.zeros((0, 3))
+        lengths = np.concatenate([b.lengths for b in live]) if live else np.zeros(0)
+        self.weights = np.concatenate([b.weights for b in live]) if live else np.zeros(0)
+        self.chunks = []
+        for s in range(0, len(origins), RAY_CHUNK):
+            o, d, ln = origins[s:s + RAY_CHUNK], dirs[s:s + RAY_CHUNK], lengths[s:s + RAY_CHUNK]
+            enter, leave = grid.clip_beams(o, d)
+            cells = grid.beam_cells(o, d, enter, np.minimum(leave, ln), grid.voxel)
+            self.chunks.append(np.where(cells < 0, grid.size, cells).astype(np.int32))  # -1 -> the sentinel
+
+    def gains(self) -> np.ndarray:
+        """Expected information gain (bits) of every bundle against the grid as it is now."""
+        p_flat = self.grid.probability().reshape(-1)
+        # The sentinel cell (past the end, outside, repeated): p = 0 and H = 0, it neither blocks nor counts.
+        p = np.append(p_flat, 0.0).astype(np.float32)
+        H = np.append(binary_entropy(p_flat), 0.0).astype(np.float32)
+        per_beam = []
+        for cells in self.chunks:
+            if cells.shape[1] == 0:
+                per_beam.append(np.zeros(len(cells)))
+                continue
+            transmit = np.cumprod(1.0 - p[cells], axis=1)
+            visible = np.hstack([np.ones((len(cells), 1), np.float32), transmit[:, :-1]])  # before the cell
+            per_beam.append((visible * H[cells]).sum(axis=1))
+        beams = np.concatenate(per_beam) if per_beam else np.zeros(0)
+        return np.bincount(self.owner, weights=beams * self.weights, minlength=self.n)
+
+
 def expected_gains(grid: OccupancyGrid, bundles: list[BeamBundle]) -> np.ndarray:
-    """Expected information gain (bits) of every bundle against the grid as it is now."""
-    if not bundles:
-        return np.zeros(0)
-    sizes = np.array([len(b) for b in bundles])
-    owner = np.repeat(np.arange(len(bundles)), sizes)
-    origins = np.vstack([b.origins for b in bundles if len(b)] or [np.zeros((0, 3))])
-    dirs = np.vstack([b.dirs for b in bundles if len(b)] or [np.zeros((0, 3))])
-    lengths = np.concatenate([b.lengths for b in bundles])
-    weights = np.concatenate([b.weights for b in bundles])
-    p_flat = grid.probability().reshape(-1)
-    # A sentinel cell for -1 (past the end, outside, repeated): p = 0 and H = 0, so it neither blocks nor counts.
-    p = np.append(p_flat, 0.0).astype(np.float32)
-    H = np.append(binary_entropy(p_flat), 0.0).astype(np.float32)
-    per_beam = np.zeros(len(origins))
-    for s in range(0, len(origins), RAY_CHUNK):
-        o, d, ln = origins[s:s + RAY_CHUNK], dirs[s:s + RAY_CHUNK], lengths[s:s + RAY_CHUNK]
-        enter, leave = grid.clip_beams(o, d)
-        cells = grid.beam_cells(o, d, enter, np.minimum(leave, ln), grid.voxel)
-        pc, hc = p[cells], H[cells]
-        visible = np.cumprod(1.0 - pc, axis=1)
-        visible = np.hstack([np.ones((len(o), 1), np.float32), visible[:, :-1]])  # before the cell itself
-        per_beam[s:s + RAY_CHUNK] = (visible * hc).sum(axis=1)
-    return np.bincount(owner, weights=per_beam * weights, minlength=len(bundles))
+    """Expected information gain (bits) of every bundle against the grid as it is now (one-off scoring)."""
+    return GainScorer(grid, bundles).gains()
 
 
 def _empty_bundle() -> BeamBundle:

@@ -1,0 +1,173 @@
+"""Exploration benchmark (issue 15): surface coverage and Chamfer distance against actions, per strategy.
+
+Each scene seed gives one cluttered scene whose target is explored twice, once
+opaque and once transparent (the target's material is set before the run), by
+every strategy, each from a freshly built simulated cell so that no strategy
+inherits another's arm poses. Figures of merit before any reconstruction:
+coverage = share of the true target's surface samples within 5 mm of an observed
+point; CD = mean distance (cm) from the observed cloud to the true surface (one
+way, observed -> truth). Budgets are the seed's (3 views + 5 touches opaque, 20
+touches transparent). No reconstruction network exists yet, so ``cd_final_cm`` is
+absent, not faked. The target's segment, material flag, region and the other
+objects' points come from the oracle (``controller.phases.explore_oracle``).
+"""
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from config.loader import load_config, shipped_path
+from controller.phases.explore import budget_for, run_exploration
+from controller.phases.explore_actions import sim_exploration_devices
+from controller.phases.explore_oracle import ORACLE_USED, oracle_target
+from perception.active import STRATEGIES
+from sim_fakes.world import CATEGORIES, SimCell, sample_surface
+
+COVERAGE_RADIUS_M = 0.005
+TRUTH_SAMPLES = 4000
+MATERIALS = ("opaque", "transparent")
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog="cell bench exploration", description=__doc__.split("\n")[0])
+    p.add_argument("--json", required=True, type=Path)
+    p.add_argument("--objects", type=int, default=6, help="scenes; categories cycle through all six")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--strategies", default=",".join(STRATEGIES))
+    p.add_argument("--materials", default=",".join(MATERIALS))
+    p.add_argument("--budget-scale", type=float, default=1.0, help="scale the seed's budgets (smoke runs)")
+    p.add_argument("--plot", type=Path, default=None, help="PNG (default: beside the JSON)")
+    return p.parse_args(argv)
+
+
+def scene_config(base, category: str):
+    cfg = base.model_copy(deep=True)
+    cfg.simulation.target_category = category
+    return cfg
+
+
+def scaled_budget(cfg, transparent: bool, scale: float):
+    b = budget_for(cfg, transparent)
+    return type(b)(int(round(b.views * scale)), max(1 if b.touches else 0, int(round(b.touches * scale))))
+
+
+def run_one(cfg, scene_seed: int, material: str, strategy: str, run_seed: int, scale: float) -> dict:
+    cell = SimCell(cfg, scene_seed)
+    cell.world.target.material = material
+    cell.world.set_pose("target", cell.world.target.T_world_object)  # rebuild the ray-casting scene
+    rng = np.random.default_rng(run_seed)
+    truth = sample_surface(cell.world.target.world_parts(), TRUTH_SAMPLES, np.random.default_rng(run_seed + 1))[0]
+    with cell:
+        target = oracle_target(cell, rng)
+        budget = scaled_budget(cfg, target.transparent, scale)
+        result = run_exploration(sim_exploration_devices(cell), target, strategy=strategy, budget=budget, rng=rng)
+    tree = cKDTree(truth)
+    curve = []
+    for k in range(len(result.steps)):
+        pts = result.cloud.up_to(k)
+        curve.append(_metrics(tree, truth, pts))
+    return {"scene_seed": scene_seed, "category": cell.world.target.shape.category, "material": material,
+            "strategy": strategy, "actions": len(result.steps), "kinds": [s.kind for s in result.steps],
+            "stopped": result.stopped, "curve": curve, "decision_times_s": result.decision_times_s,
+            "candidates_s": result.candidates_s, "views": len(result.views), "touches": len(result.touches),
+            "budget": [budget.views, budget.touches]}
+
+
+def _metrics(tree, truth, pts) -> dict:
+    if len(pts) == 0:
+        return {"coverage": 0.0, "cd_observed_cm": None}
+    covered = cKDTree(pts).query(truth, distance_upper_bound=COVERAGE_RADIUS_M)[0] < COVERAGE_RADIUS_M
+    return {"coverage": float(covered.mean()), "cd_observed_cm": float(tree.query(pts)[0].mean() * 100)}
+
+
+def at_actions(run: dict, n: int) -> dict:
+    """The run's metrics after ``n`` actions; a run that stopped earlier keeps its last value."""
+    if n == 0 or not run["curve"]:
+        return {"coverage": 0.0, "cd_observed_cm": None}
+    return run["curve"][min(n, len(run["curve"])) - 1]
+
+
+def summarise(runs: list[dict], strategies, materials) -> dict:
+    summary = {}
+    for s in strategies:
+        summary[s] = {}
+        for m in materials:
+            sel = [r for r in runs if r["strategy"] == s and r["material"] == m]
+            if not sel:
+                continue
+            n_max = max(sum(r["budget"]) for r in sel)
+            finals = [at_actions(r, n_max) for r in sel]
+            cds = [f["cd_observed_cm"] for f in finals if f["cd_observed_cm"] is not None]
+            curve = [[at_actions(r, n)["coverage"] for r in sel] for n in range(n_max + 1)]
+            summary[s][m] = {
+                "coverage_final": float(np.mean([f["coverage"] for f in finals])),
+                "coverage_final_std": float(np.std([f["coverage"] for f in finals])),
+                "cd_observed_final_cm": float(np.mean(cds)) if cds else None,
+                "cd_observed_final_std_cm": float(np.std(cds)) if cds else None,
+                "actions": float(np.mean([r["actions"] for r in sel])),
+                "coverage_by_actions": [float(np.mean(c)) for c in curve],
+                "coverage_by_actions_std": [float(np.std(c)) for c in curve],
+                "runs": len(sel),
+            }
+    return summary
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv or [])
+    strategies = [s for s in args.strategies.split(",") if s]
+    materials = [m for m in args.materials.split(",") if m]
+    base = load_config(shipped_path("sim"))
+    runs, t0 = [], time.perf_counter()
+    for k in range(args.objects):
+        category, scene_seed = CATEGORIES[k % len(CATEGORIES)], args.seed * 1000 + k
+        cfg = scene_config(base, category)
+        for m in materials:
+            for s in strategies:
+                runs.append(run_one(cfg, scene_seed, m, s, args.seed * 7919 + k, args.budget_scale))
+    decisions = [t for r in runs for t in r["decision_times_s"]]
+    report = {"protocol": {"objects": args.objects, "seed": args.seed, "materials": materials,
+                           "coverage_radius_m": COVERAGE_RADIUS_M, "truth_samples": TRUTH_SAMPLES,
+                           "budget_scale": args.budget_scale, "oracle_used": list(ORACLE_USED),
+                           "cd_final_cm": "absent: the reconstruction network (issue 16) is not built yet",
+                           "active_pose": "absent: registration hypotheses (issue 13) are not on this branch"},
+              "summary": summarise(runs, strategies, materials),
+              "decision_time_median_s": float(np.median(decisions)) if decisions else None,
+              "decision_time_p90_s": float(np.percentile(decisions, 90)) if decisions else None,
+              "candidates_median_s": float(np.median([r["candidates_s"] for r in runs])) if runs else None,
+              "wall_s": time.perf_counter() - t0, "runs": runs}
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(report, indent=1))
+    plot(report, args.plot or args.json.with_suffix(".png"))
+    print(json.dumps({k: report[k] for k in ("summary", "decision_time_median_s")}, indent=1))
+    return 0
+
+
+def plot(report: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    materials = report["protocol"]["materials"]
+    fig, axes = plt.subplots(2, len(materials), figsize=(5.5 * len(materials), 7.5), squeeze=False)
+    for col, m in enumerate(materials):
+        for s, per in report["summary"].items():
+            if m not in per:
+                continue
+            y, e = np.array(per[m]["coverage_by_actions"]), np.array(per[m]["coverage_by_actions_std"])
+            x = np.arange(len(y))
+            axes[0, col].plot(x, y, marker="o", label=s)
+            axes[0, col].fill_between(x, y - e, y + e, alpha=0.12)
+            runs = [r for r in report["runs"] if r["strategy"] == s and r["material"] == m]
+            cd = [np.nanmean([np.nan if at_actions(r, n)["cd_observed_cm"] is None else at_actions(r, n)["cd_observed_cm"]
+                              for r in runs]) if n else np.nan for n in x]
+            axes[1, col].plot(x, cd, marker="o", label=s)
+        axes[0, col].set(title=f"{m} targets", xlabel="actions", ylabel="surface coverage (5 mm)")
+        axes[1, col].set(xlabel="actions", ylabel="CD observed -> truth (cm)")
+        axes[0, col].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,1 @@
+"""The cycle's phases, one module each; wiring only (the algorithms live in perception/ and planning/)."""

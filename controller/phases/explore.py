@@ -1,0 +1,141 @@
+"""Phase 2, explore: shared active perception of the target with the camera and the taxels.
+
+Wiring only. The phase builds one occupancy grid over the target's region, the
+reachable view and touch candidates, then repeats: score every candidate of both
+sensors on the grid (``perception.information_gain``), let the strategy choose
+(``perception.active``), execute the action (``explore_actions``), update the grid.
+Inputs the later issues provide are taken as plain values: the target's region
+and the other objects' points (from the declutter phase's segmentation), a
+``segment(frame) -> (H, W) bool`` mask of the target in a camera frame, and the
+transparency heuristic's flag.
+"""
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from controller.phases.explore_actions import (ExplorationDevices, execute_touch, execute_view,
+                                               prepare_touching)
+from perception.active import Budget, Costs, Selector
+from perception.information_gain import GainScorer, sweep_bundle, view_bundle
+from perception.occupancy import OccupancyGrid
+from perception.visuotactile_cloud import VisuoTactileCloud
+from planning.touches import pad_specs, touch_candidates
+from planning.views import view_candidates
+
+
+@dataclass
+class ExplorationTarget:
+    """What the phase knows of the target before it starts (world frame, m)."""
+
+    region_lo: np.ndarray
+    region_hi: np.ndarray
+    transparent: bool
+    segment: Callable  # RGBDFrame -> (H, W) bool mask of the target
+    obstacle_points: np.ndarray  # (N,3) points of every other object, for touch collision checks
+
+
+@dataclass
+class Step:
+    """One executed action."""
+
+    kind: str
+    index: int
+    expected_gain_bits: float
+    net_bits: float
+    decision_s: float  # scoring every candidate and choosing
+    entropy_after_bits: float
+    new_points: int
+    contacted: bool | None = None
+
+
+@dataclass
+class ExplorationResult:
+    cloud: VisuoTactileCloud
+    grid: OccupancyGrid
+    steps: list[Step]
+    views: list
+    touches: list
+    candidates_s: float  # building the candidate sets and tracing their beams once (IK, collision)
+    stopped: str  # "budget" or "low_gain"
+    entropy_start_bits: float = 0.0
+    decision_times_s: list[float] = field(default_factory=list)
+
+
+def budget_for(config, transparent: bool) -> Budget:
+    """The seed's budgets: 3 views + 5 touches for opaque targets, 20 touches for transparent ones."""
+    ex = config.exploration
+    if transparent:
+        return Budget(ex.budget_views_transparent, ex.budget_touches_transparent)
+    return Budget(ex.budget_views, ex.budget_touches)
+
+
+def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strategy: str = "active",
+                    budget: Budget | None = None, rng: np.random.Generator | None = None,
+                    on_step: Callable | None = None) -> ExplorationResult:
+    """Explore the target until the budget is spent or the best expected net gain is too low."""
+    cfg, ex = dev.config, dev.config.exploration
+    rng = np.random.default_rng(0) if rng is None else rng
+    budget = budget_for(cfg, target.transparent) if budget is None else budget
+    grid = OccupancyGrid(target.region_lo, target.region_hi, ex.voxel_m, clamp=ex.log_odds_clamp,
+                         prior=ex.prior_occupancy)
+    t0 = time.perf_counter()
+    opening = prepare_touching(dev)
+    views, touches = _candidates(dev, target, grid, opening, rng)
+    scorer = GainScorer(grid, _bundles(dev, grid, views, touches))
+    result = ExplorationResult(VisuoTactileCloud(), grid, [], views, touches, time.perf_counter() - t0, "budget",
+                               grid.total_entropy())
+    selector = Selector(strategy, budget, Costs(ex.view_cost, ex.touch_cost, ex.transparent_view_weight,
+                                                ex.min_net_gain), target.transparent, rng)
+    while True:
+        t_decide = time.perf_counter()
+        gains = scorer.gains()
+        choice = selector.choose(gains[:len(views)], gains[len(views):])
+        decision_s = time.perf_counter() - t_decide
+        result.decision_times_s.append(decision_s)
+        if choice is None:
+            spent = all(selector.used[k] >= selector.budget.of(k) for k in ("view", "touch"))
+            result.stopped = "budget" if spent else "low_gain"
+            break
+        step = len(result.steps)
+        if choice.kind == "view":
+            points = execute_view(dev, views[choice.index], grid, target.segment)
+            result.cloud.add(points, "camera", step)
+            contacted, new = None, len(points)
+        else:
+            outcome = execute_touch(dev, touches[choice.index], grid, opening)
+            new = 0
+            for c in outcome.contacts:
+                result.cloud.add(c.points, "touch", step, normals=-c.normals)  # surface normals face the finger
+                new += len(c)
+            contacted = outcome.contacted
+        result.steps.append(Step(choice.kind, choice.index, choice.gain, choice.net, decision_s,
+                                 grid.total_entropy(), new, contacted))
+        if on_step is not None:
+            on_step(result, choice)
+    return result
+
+
+def _candidates(dev: ExplorationDevices, target: ExplorationTarget, grid: OccupancyGrid, opening: float, rng):
+    ex = dev.config.exploration
+    centre = 0.5 * (grid.lo + grid.hi)
+    views = view_candidates(centre, radius_m=ex.view_radius_m, n=ex.view_candidates, rng=rng, model=dev.panda.model,
+                            T_world_base=dev.T_world_panda_base, T_flange_camera=dev.T_flange_camera,
+                            q_seed=dev.panda.joint_state().q, elevation_deg=tuple(ex.view_elevation_deg))
+    pads = pad_specs(dev.config.gripper, dev.config.tactile, opening, ex.voxel_m)
+    touches = touch_candidates(grid.lo, grid.hi, pads, gripper=dev.config.gripper, opening_m=opening,
+                               model=dev.ur5.model, T_world_base=dev.T_world_ur5_base,
+                               T_tool0_gripper=dev.T_tool0_gripper, q_seed=dev.ur5.joint_state().q,
+                               obstacle_points=target.obstacle_points, clearance_m=ex.touch_clearance_m,
+                               grid_m=ex.touch_grid_m, standoff_m=ex.touch_standoff_m)
+    return views, touches
+
+
+def _bundles(dev: ExplorationDevices, grid: OccupancyGrid, views, touches) -> list:
+    """The virtual beams of every candidate: fixed geometry, scored against the changing grid."""
+    cam, ex = dev.config.camera, dev.config.exploration
+    K, size = cam.intrinsics.K(), (cam.intrinsics.width, cam.intrinsics.height)
+    return ([view_bundle(grid, v.T_world_camera, K, size, cam.depth_max_m, ex.score_rays_per_view) for v in views]
+            + [sweep_bundle(t.pad_points, t.direction, t.max_travel_m) for t in touches])

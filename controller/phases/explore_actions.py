@@ -1,0 +1,138 @@
+"""Executing exploration actions on the cell's devices: one camera view, one guarded touch.
+
+Each action moves its arm through ``SafeArm``, measures, and updates the shared
+occupancy grid with that sensor's model (``perception.occupancy``). The devices
+come together in :class:`ExplorationDevices`, built by the one small function
+:func:`sim_exploration_devices` for the simulated cell.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from config.schema import CellConfig
+from controller.safety import SafeArm
+from controller.safety_limits import panda_safety_limits, ur5_safety_limits
+from controller.touch import guarded_touch
+from core.transforms import apply, invert, make_T
+from perception.cloud import depth_to_cloud
+from perception.occupancy import LogOdds, OccupancyGrid
+from perception.tactile.contacts import Contacts, world_contacts
+
+FAST_APPROACH_MARGIN_M = 0.01  # the guarded touch starts this far before the first cell not known free
+KNOWN_FREE_P = 0.05  # below this occupancy probability (the prior is 0.2) a cell was observed free
+
+
+@dataclass
+class ExplorationDevices:
+    """What the explore phase drives: both arms behind SafeArm, the camera, the taxels, the gripper."""
+
+    config: CellConfig
+    ur5: SafeArm
+    panda: SafeArm
+    camera: object
+    tactile: list
+    gripper: object
+    T_world_ur5_base: np.ndarray
+    T_tool0_gripper: np.ndarray
+    T_world_panda_base: np.ndarray
+    T_flange_camera: np.ndarray
+
+
+def sim_exploration_devices(cell) -> ExplorationDevices:
+    """The simulated cell's devices, the arms wrapped in their safety limits."""
+    cfg = cell.config
+    return ExplorationDevices(cfg, SafeArm(cell.ur5, ur5_safety_limits(cfg), cell.ur5.model),
+                              SafeArm(cell.panda, panda_safety_limits(cfg), cell.panda.model), cell.camera,
+                              cell.tactile, cell.gripper, cell.T_world_ur5_base, cell.T_tool0_gripper,
+                              cell.T_world_panda_base, cell.T_flange_camera)
+
+
+def prepare_touching(dev: ExplorationDevices) -> float:
+    """Stream and zero the taxels, then close the jaws (touches use the fingers' backs); returns the opening (m)."""
+    for sensor in dev.tactile:
+        sensor.start()
+        sensor.bias(samples=20)
+    dev.gripper.activate()
+    dev.gripper.move(0.0, 0.1, 20.0)
+    return float(np.clip(dev.gripper.status().width_m, 0.0, dev.config.gripper.stroke_m))
+
+
+def execute_view(dev: ExplorationDevices, view, grid: OccupancyGrid, segment) -> np.ndarray:
+    """Move the camera to ``view``, capture, integrate its beams; returns the target segment's points (world)."""
+    ex, cam = dev.config.exploration, dev.config.camera
+    dev.panda.move_joints(view.q)
+    frame = dev.camera.capture(timeout_s=cam.frame_timeout_s)
+    T_world_camera = dev.T_world_panda_base @ dev.panda.tool_pose().T_base_tool @ dev.T_flange_camera
+    pts, _, pixels = depth_to_cloud(frame.depth, dev.camera.intrinsics().K(), frame.depth_scale,
+                                    depth_min_m=cam.depth_min_m, depth_max_m=cam.depth_max_m)
+    mask = np.asarray(segment(frame), bool)[pixels[:, 0], pixels[:, 1]]
+    keep = (pixels[:, 0] % ex.view_stride_px == 0) & (pixels[:, 1] % ex.view_stride_px == 0)
+    world = apply(T_world_camera, pts)
+    ranges = np.linalg.norm(pts[keep], axis=1)
+    dirs = (world[keep] - T_world_camera[:3, 3]) / ranges[:, None]
+    sigma = ex.depth_sigma_0_m + ex.depth_sigma_k_per_m * pts[keep, 2] ** 2
+    grid.integrate(np.broadcast_to(T_world_camera[:3, 3], dirs.shape), dirs, ranges, True,
+                   model=LogOdds(ex.log_odds_free, ex.log_odds_occupied), hit_halfwidth=ex.hit_sigmas * sigma)
+    return world[mask & keep]
+
+
+@dataclass
+class TouchOutcome:
+    contacted: bool
+    contacts: list[Contacts]
+    fast_m: float  # travel at speed through cells known free
+    guarded_m: float  # travel of the guarded part
+
+
+def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m: float) -> TouchOutcome:
+    """Descend to the line's start, cross known-free space fast, touch guarded, retract; update the grid."""
+    cfg, ex = dev.config, dev.config.exploration
+    T_base_world, to_tool0 = invert(dev.T_world_ur5_base), invert(dev.T_tool0_gripper)
+    tool = lambda T_world_gripper: T_base_world @ T_world_gripper @ to_tool0  # noqa: E731
+    fast = known_free_travel(grid, touch)
+    T_start = touch.T_world_gripper_start
+    T_guard = make_T(T_start[:3, :3], T_start[:3, 3] + touch.direction * fast)
+    dev.ur5.move_joints(touch.q_above)
+    dev.ur5.move_pose(tool(T_start), linear=True)
+    dev.ur5.move_pose(tool(T_guard), linear=True)
+    result = guarded_touch(dev.ur5, dev.tactile, tool(T_guard), T_base_world[:3, :3] @ touch.direction,
+                           max_travel_m=touch.max_travel_m - fast, speed_m_s=ex.touch_speed_m_s,
+                           tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n)
+    contacts = _contacts(dev, result, opening_m) if result.contacted else []
+    dev.ur5.move_pose(tool(T_start), linear=True)  # retract along the line, then up
+    dev.ur5.move_joints(touch.q_above)
+    swept = fast + (result.travel_m - grid.voxel if result.contacted else result.travel_m)
+    touch_model = LogOdds(ex.log_odds_touch_free, ex.log_odds_touch_occupied)
+    grid.integrate(touch.pad_points, np.tile(touch.direction, (len(touch.pad_points), 1)), max(swept, 0.0), False,
+                   model=touch_model)
+    for c in contacts:
+        grid.mark_occupied(c.points, ex.log_odds_touch_occupied)
+    return TouchOutcome(result.contacted, contacts, fast, result.travel_m)
+
+
+def known_free_travel(grid: OccupancyGrid, touch) -> float:
+    """How far (m) every pad sample can move along the line through cells known free, less a margin."""
+    origins = touch.pad_points
+    dirs = np.tile(touch.direction, (len(origins), 1))
+    step = 0.5 * grid.voxel
+    t = step * np.arange(int(touch.max_travel_m / step) + 1)
+    pts = origins[:, None, :] + t[None, :, None] * dirs[:, None, :]
+    cells = grid.cell_index(pts.reshape(-1, 3)).reshape(len(origins), len(t))
+    p = np.where(cells >= 0, grid.probability().reshape(-1)[np.maximum(cells, 0)], 0.0)
+    blocked = p >= KNOWN_FREE_P
+    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(t) - 1)
+    return float(max(0.0, t[first.min()] - FAST_APPROACH_MARGIN_M))
+
+
+def _contacts(dev: ExplorationDevices, result, opening_m: float) -> list[Contacts]:
+    T_world_tool0 = dev.T_world_ur5_base @ dev.ur5.tool_pose().T_base_tool
+    found = []
+    for sensor, sc in zip(dev.tactile, dev.config.tactile):
+        frame = result.frames[sensor.name]
+        c = world_contacts(frame.forces, frame.normalised, sensor.layout, T_world_tool0=T_world_tool0,
+                           T_tool0_gripper=dev.T_tool0_gripper, gripper=dev.config.gripper, opening_m=opening_m,
+                           tau_f=sc.tau_f, t_ns=frame.t_ns)
+        if len(c):
+            found.append(c)
+    return found

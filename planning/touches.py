@@ -1,0 +1,193 @@
+"""Next-best-touch candidates: approach lines onto the target's region for each tactile pad.
+
+The seed's touch grid: horizontal lines towards the region's vertical axis every
+``grid_m`` in height and about ``grid_m`` of arc around it, and vertical lines down
+onto its top every ``grid_m``, each done by every pad that faces along it (a side
+touch by a finger's outer pad, fingers hanging down and the jaws closed; a top
+touch by a fingertip pad). A line starts outside the region box, so that the
+gripper can descend to it from above, and ends at the axis (side) or just above
+the table (top). A candidate is kept when both fingers stay ``clearance_m`` clear
+of every other object's points and of the table along the whole path (the descent
+and the line), and the UR5 reaches the pose above the start, the start and the
+end of the line. World frame, metres; the gripper frame as ``config.hand_geometry``.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from config.hand_geometry import T_gripper_finger, finger_box, pad_taxels
+from config.schema import GripperConfig, PadLayout, TactileSensorConfig
+from core.transforms import apply, invert, make_T
+from planning.collision import table_box
+
+PATH_STEP_M = 0.005  # finger boxes are checked every 5 mm along a path
+
+
+@dataclass(frozen=True)
+class PadSpec:
+    """A pad in the gripper frame at a fixed jaw opening: its centre, outward normal and area samples."""
+
+    sensor: str
+    pad: str
+    face: str
+    centre: np.ndarray  # (3,) m
+    normal: np.ndarray  # (3,) unit, out of the pad
+    samples: np.ndarray  # (P,3) over the pad's area, about one per voxel
+
+
+@dataclass(frozen=True)
+class TouchCandidate:
+    """One approach line for one pad, with the UR5 joints that reach it."""
+
+    sensor: str
+    pad: str
+    kind: str  # "side" or "top"
+    start: np.ndarray  # (3,) pad centre at the start of the line (world)
+    direction: np.ndarray  # (3,) unit approach direction (world)
+    max_travel_m: float
+    T_world_gripper_start: np.ndarray
+    pad_points: np.ndarray  # (P,3) pad samples at the start (world)
+    q_above: np.ndarray
+    q_start: np.ndarray
+
+
+def pad_specs(gripper: GripperConfig, sensors: list[TactileSensorConfig], opening_m: float,
+              sample_pitch_m: float) -> list[PadSpec]:
+    """The outer and tip pads of every sensor (the faces a closed gripper can touch with)."""
+    specs = []
+    for sensor in sensors:
+        T_gf = T_gripper_finger(gripper, sensor.finger, opening_m)
+        for pad in sensor.pads:
+            if pad.face == "inner":
+                continue
+            taxels, normals = pad_taxels(pad, gripper.finger)
+            dense = _densified(pad, sample_pitch_m)
+            samples, _ = pad_taxels(dense, gripper.finger)
+            specs.append(PadSpec(sensor.name, pad.name, pad.face, apply(T_gf, taxels.mean(axis=0)[None])[0],
+                                 T_gf[:3, :3] @ normals[0], apply(T_gf, samples)))
+    return specs
+
+
+def _densified(pad: PadLayout, pitch_m: float) -> PadLayout:
+    """The same pad area covered by samples at most ``pitch_m`` apart."""
+    rows = max(1, int(np.ceil(pad.rows * pad.pitch_m / pitch_m)))
+    cols = max(1, int(np.ceil(pad.cols * pad.pitch_m / pitch_m)))
+    pitch = min(pad.rows * pad.pitch_m / rows, pad.cols * pad.pitch_m / cols)
+    return pad.model_copy(update={"rows": rows, "cols": cols, "pitch_m": pitch})
+
+
+def gripper_pose(pad: PadSpec, start: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """T_world_gripper putting the pad's centre at ``start`` with its normal along ``direction``."""
+    down = np.array([0.0, 0.0, -1.0])
+    if pad.face == "tip":  # fingers point along the approach; jaws across the radial direction
+        z = direction
+        x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
+        x /= np.linalg.norm(x)
+        R = np.column_stack([x, np.cross(z, x), z])
+    else:  # fingers hang down; the outer face (gripper +-y) looks along the approach
+        y = direction * np.sign(pad.normal[1])
+        R = np.column_stack([np.cross(y, down), y, down])
+    return make_T(R, start - R @ pad.centre)
+
+
+def approach_lines(lo, hi, grid_m: float, standoff_m: float, min_height_m: float):
+    """(kind, start, direction, travel) of the seed's touch grid around the region box ``[lo, hi]``."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    axis = 0.5 * (lo + hi)
+    start_radius = 0.5 * np.hypot(*(hi - lo)[:2]) + standoff_m
+    mean_radius = 0.25 * ((hi - lo)[0] + (hi - lo)[1])
+    n_az = max(8, int(round(2 * np.pi * mean_radius / grid_m)))
+    lines = []
+    for z in np.arange(max(lo[2] + grid_m / 2, min_height_m), hi[2], grid_m):
+        for az in np.linspace(-np.pi, np.pi, n_az, endpoint=False):
+            out = np.array([np.cos(az), np.sin(az), 0.0])
+            lines.append(("side", np.array([axis[0], axis[1], z]) + start_radius * out, -out, start_radius))
+    xs, ys = (np.arange(lo[a] + grid_m / 2, hi[a], grid_m) for a in (0, 1))
+    for x in xs:
+        for y in ys:
+            top = hi[2] + standoff_m
+            lines.append(("top", np.array([x, y, top]), np.array([0.0, 0.0, -1.0]), top - lo[2] - min_height_m))
+    return lines
+
+
+def touch_candidates(lo, hi, pads: list[PadSpec], *, gripper: GripperConfig, opening_m: float, model,
+                     T_world_base: np.ndarray, T_tool0_gripper: np.ndarray, q_seed: np.ndarray,
+                     obstacle_points: np.ndarray, clearance_m: float, grid_m: float, standoff_m: float,
+                     rise_m: float = 0.12) -> list[TouchCandidate]:
+    """Every grid line x pad that is clear of the other objects and the table and reachable by the UR5."""
+    fingers = _FingerBoxes(gripper, opening_m, clearance_m, obstacle_points)
+    T_base_world, to_tool0 = invert(T_world_base), invert(T_tool0_gripper)
+    table = (table_box(top_z_m=0.0).expressed_in(T_base_world),)
+    min_height = gripper.finger.length / 2 + clearance_m + PATH_STEP_M
+    kept = []
+    for kind, start, direction, travel in approach_lines(lo, hi, grid_m, standoff_m, min_height):
+        for pad in pads:
+            if (kind == "top") != (pad.face == "tip"):
+                continue
+            T_start = gripper_pose(pad, start, direction)
+            path = _straight(T_start, np.array([0.0, 0.0, 1.0]), rise_m) + _straight(T_start, direction, travel)
+            if not fingers.clear(path):
+                continue
+            above = make_T(T_start[:3, :3], T_start[:3, 3] + [0.0, 0.0, rise_m])
+            end = make_T(T_start[:3, :3], T_start[:3, 3] + direction * travel)
+            q = _reach(model, [T_base_world @ T @ to_tool0 for T in (above, T_start, end)], q_seed)
+            if q is None or model.in_collision(q[1], table):
+                continue
+            kept.append(TouchCandidate(pad.sensor, pad.pad, kind, start, direction, float(travel), T_start,
+                                       apply(T_start, pad.samples), q[0], q[1]))
+    return kept
+
+
+def _straight(T_start: np.ndarray, direction: np.ndarray, length: float) -> list[np.ndarray]:
+    steps = np.linspace(0.0, length, max(2, int(np.ceil(length / PATH_STEP_M)) + 1))
+    return [make_T(T_start[:3, :3], T_start[:3, 3] + direction * s) for s in steps]
+
+
+def _reach(model, targets: list[np.ndarray], q_seed: np.ndarray):
+    """Joint solutions for consecutive poses, each seeded by the previous; None when one fails."""
+    solutions, q = [], q_seed
+    for k, T in enumerate(targets):
+        result = model.ik(T, q_seed=q, n_seeds=4 if k == 0 else 1)
+        if not result.success:
+            return None
+        q = result.q
+        solutions.append(q)
+    return solutions
+
+
+class _FingerBoxes:
+    """Both finger bodies (boxes grown by the clearance) against obstacle points and the table top."""
+
+    def __init__(self, gripper: GripperConfig, opening_m: float, clearance_m: float, points: np.ndarray):
+        half, centre = finger_box(gripper)
+        self.half = half + clearance_m
+        self.T_gripper_box = [T_gripper_finger(gripper, f, opening_m) @ make_T(None, centre) for f in ("left", "right")]
+        self.corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+        self.clearance = clearance_m
+        self.points = np.asarray(points, float).reshape(-1, 3)
+        self.tree = cKDTree(self.points) if len(self.points) else None
+        self.radius = float(np.linalg.norm(self.half))
+
+    def clear(self, path: list[np.ndarray]) -> bool:
+        for T_gb in self.T_gripper_box:
+            boxes = np.stack([T @ T_gb for T in path])  # (P,4,4) world poses of one finger box
+            corners_z = np.einsum("pij,kj->pki", boxes[:, :3, :3], self.corners)[..., 2] + boxes[:, None, 2, 3]
+            if corners_z.min() < self.clearance:
+                return False
+            if self.tree is not None and self._hits(boxes):
+                return False
+        return True
+
+    def _hits(self, boxes: np.ndarray) -> bool:
+        """True when an obstacle point lies inside a grown finger box at any pose (only near pairs tested)."""
+        centres = boxes[:, :3, 3]
+        near = self.tree.query_ball_point(centres, self.radius)
+        counts = np.array([len(n) for n in near])
+        if counts.sum() == 0:
+            return False
+        pose = np.repeat(np.arange(len(boxes)), counts)
+        pts = self.points[np.concatenate([np.asarray(n, int) for n in near])]
+        local = np.einsum("mji,mj->mi", boxes[pose, :3, :3], pts - centres[pose])  # R^T (p - t)
+        return bool(np.any(np.all(np.abs(local) <= self.half, axis=1)))
