@@ -1,0 +1,91 @@
+"""Touch candidates: pads on the approach lines, never through another object; reachable views."""
+
+import numpy as np
+import pytest
+
+from config.hand_geometry import T_gripper_finger, finger_box
+from core.transforms import apply
+from planning.kinematics import load_panda, load_ur5
+from planning.touches import pad_specs, touch_candidates
+from planning.views import hemisphere_samples, view_candidates
+
+LO, HI = np.array([-0.06, -0.06, 0.0]), np.array([0.06, 0.06, 0.16])
+CLEARANCE = 0.004
+
+
+@pytest.fixture(scope="module")
+def setup(sim_config):
+    cfg = sim_config
+    lim = cfg.ur5.joint_limits
+    model = load_ur5(q_min=lim.q_min, q_max=lim.q_max, dq_max=lim.dq_max)
+    pads = pad_specs(cfg.gripper, cfg.tactile, 0.0, 0.005)
+    return cfg, model, pads
+
+
+def _candidates(setup, obstacle):
+    cfg, model, pads = setup
+    from sim_fakes.world import UR5_HOME
+    return touch_candidates(LO, HI, pads, gripper=cfg.gripper, opening_m=0.0, model=model,
+                            T_world_base=cfg.geometry.T_world_ur5_base.matrix(),
+                            T_tool0_gripper=cfg.ur5.T_tool0_gripper.matrix(), q_seed=UR5_HOME,
+                            obstacle_points=obstacle, clearance_m=CLEARANCE, grid_m=0.03, standoff_m=0.02)
+
+
+def _wall(x0: float) -> np.ndarray:
+    """A dense wall of points: another object standing at x = x0 beside the region."""
+    y, z = np.meshgrid(np.linspace(-0.15, 0.15, 61), np.linspace(0.0, 0.3, 61))
+    return np.column_stack([np.full(y.size, x0), y.ravel(), z.ravel()])
+
+
+def _finger_volume(cfg) -> list[np.ndarray]:
+    """Points filling each finger body (finger frames at the closed opening, in the gripper frame)."""
+    half, centre = finger_box(cfg.gripper)
+    g = np.stack(np.meshgrid(*[np.linspace(-1, 1, 5)] * 3, indexing="ij"), -1).reshape(-1, 3) * half + centre
+    return [apply(T_gripper_finger(cfg.gripper, f, 0.0), g) for f in ("left", "right")]
+
+
+def test_touch_candidates_never_cross_another_object(setup):
+    cfg = setup[0]
+    free = _candidates(setup, np.zeros((0, 3)))
+    wall = _wall(0.1)
+    kept = _candidates(setup, wall)
+    assert len(free) > len(kept) > 0  # the wall removes some lines, not all
+    fingers = np.vstack(_finger_volume(cfg))
+    from scipy.spatial import cKDTree
+    tree = cKDTree(wall)
+    for c in kept:
+        for s in np.linspace(0.0, c.max_travel_m, 30):
+            T = c.T_world_gripper_start.copy()
+            T[:3, 3] += c.direction * s
+            assert tree.query(apply(T, fingers))[0].min() > CLEARANCE * 0.5, (c.sensor, c.pad, c.start)
+    # A line whose fingers would sweep through the wall's x is gone.
+    assert not any(c.kind == "side" and c.direction[0] < -0.5 for c in kept)
+
+
+def test_pads_face_along_their_approach(setup):
+    cfg, _, pads = setup
+    for c in _candidates(setup, np.zeros((0, 3)))[:40]:
+        pad = next(p for p in pads if (p.sensor, p.pad) == (c.sensor, c.pad))
+        normal = c.T_world_gripper_start[:3, :3] @ pad.normal
+        np.testing.assert_allclose(normal, c.direction, atol=1e-9)
+        np.testing.assert_allclose(c.pad_points.mean(axis=0), c.start, atol=0.004)
+        assert {c.kind for c in [c]} <= {"side", "top"} and (c.kind == "top") == (pad.face == "tip")
+
+
+def test_view_samples_lie_on_the_hemisphere_and_are_reachable(sim_config):
+    centre = np.array([0.0, 0.0, 0.1])
+    eyes, az, el = hemisphere_samples(centre, 0.55, 200, np.random.default_rng(0), (25.0, 80.0))
+    np.testing.assert_allclose(np.linalg.norm(eyes - centre, axis=1), 0.55)
+    assert np.degrees(el).min() >= 25 and np.degrees(el).max() <= 80
+    lim = sim_config.panda.joint_limits
+    model = load_panda(q_min=lim.q_min, q_max=lim.q_max, dq_max=lim.dq_max)
+    T_wb, T_fc = sim_config.geometry.T_world_panda_base.matrix(), sim_config.panda.T_flange_camera.matrix()
+    from sim_fakes.world import PANDA_HOME
+    views = view_candidates(centre, radius_m=0.55, n=40, rng=np.random.default_rng(1), model=model, T_world_base=T_wb,
+                            T_flange_camera=T_fc, q_seed=PANDA_HOME)
+    assert 0 < len(views) < 40  # the far side of the table is out of the Panda's reach
+    for v in views:
+        T = T_wb @ model.fk(v.q) @ T_fc
+        np.testing.assert_allclose(T[:3, 3], v.T_world_camera[:3, 3], atol=1e-3)
+        ahead = v.T_world_camera[:3, 2]
+        assert ahead @ (centre - v.T_world_camera[:3, 3]) / 0.55 > 0.999
