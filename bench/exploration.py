@@ -73,7 +73,7 @@ def run_one(cfg, scene_seed: int, material: str, strategy: str, run_seed: int, s
     return {"scene_seed": scene_seed, "category": cell.world.target.shape.category, "material": material,
             "strategy": strategy, "actions": len(result.steps), "kinds": [s.kind for s in result.steps],
             "stopped": result.stopped, "curve": curve, "decision_times_s": result.decision_times_s,
-            "candidates_s": result.candidates_s, "views": len(result.views), "touches": len(result.touches),
+            "candidates_s": result.candidates_s, "refused_touches": result.refused_touches, "views": len(result.views), "touches": len(result.touches),
             "budget": [budget.views, budget.touches]}
 
 

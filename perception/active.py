@@ -90,6 +90,10 @@ class Selector:
             self.done[choice.kind].add(choice.index)
         return choice
 
+    def refund(self, choice: Choice) -> None:
+        """The chosen action could not be executed: it stays done, but does not count against the budget."""
+        self.used[choice.kind] -= 1
+
     def _net(self, kind: str, gains: np.ndarray) -> np.ndarray:
         return gains - (self.costs.view if kind == "view" else self.costs.touch)
 

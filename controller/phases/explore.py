@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from controller.phases.explore_actions import (ExplorationDevices, execute_touch, execute_view,
+from controller.phases.explore_actions import (ExplorationDevices, TouchRefused, execute_touch, execute_view,
                                                prepare_touching)
 from perception.active import Budget, Costs, Selector
 from perception.information_gain import GainScorer, sweep_bundle, view_bundle
@@ -62,6 +62,7 @@ class ExplorationResult:
     stopped: str  # "budget" or "low_gain"
     entropy_start_bits: float = 0.0
     decision_times_s: list[float] = field(default_factory=list)
+    refused_touches: int = 0  # candidates SafeArm refused the way to; not counted in the budget
 
 
 def budget_for(config, transparent: bool) -> Budget:
@@ -105,7 +106,12 @@ def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strat
             result.cloud.add(points, "camera", step)
             contacted, new = None, len(points)
         else:
-            outcome = execute_touch(dev, touches[choice.index], grid, opening)
+            try:
+                outcome = execute_touch(dev, touches[choice.index], grid, opening)
+            except TouchRefused:  # SafeArm refused the way there (e.g. the workspace box): try another
+                selector.refund(choice)
+                result.refused_touches += 1
+                continue
             new = 0
             for c in outcome.contacts:
                 result.cloud.add(c.points, "touch", step, normals=-c.normals)  # surface normals face the finger

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from config.schema import CellConfig
-from controller.safety import SafeArm
+from controller.safety import LimitViolation, SafeArm
 from controller.safety_limits import panda_safety_limits, ur5_safety_limits
 from controller.touch import guarded_touch
 from core.transforms import apply, invert, make_T
@@ -77,6 +77,10 @@ def execute_view(dev: ExplorationDevices, view, grid: OccupancyGrid, segment) ->
     return world[mask & keep]
 
 
+class TouchRefused(LimitViolation):
+    """SafeArm refused the way to a touch's start before the arm moved towards it: the candidate is infeasible."""
+
+
 @dataclass
 class TouchOutcome:
     contacted: bool
@@ -93,8 +97,11 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
     fast = known_free_travel(grid, touch)
     T_start = touch.T_world_gripper_start
     T_guard = make_T(T_start[:3, :3], T_start[:3, 3] + touch.direction * fast)
-    dev.ur5.move_joints(touch.q_above)
-    dev.ur5.move_pose(tool(T_start), linear=True)
+    try:  # a refused command never reaches the arm: the arm stays where it was
+        dev.ur5.move_joints(touch.q_above)
+        dev.ur5.move_pose(tool(T_start), linear=True)
+    except LimitViolation as exc:
+        raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
     dev.ur5.move_pose(tool(T_guard), linear=True)
     result = guarded_touch(dev.ur5, dev.tactile, tool(T_guard), T_base_world[:3, :3] @ touch.direction,
                            max_travel_m=touch.max_travel_m - fast, speed_m_s=ex.touch_speed_m_s,
