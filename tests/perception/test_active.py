@@ -67,3 +67,11 @@ def test_uniform_goes_in_order_views_first_and_random_is_seeded():
 def test_an_unknown_strategy_is_refused_by_name():
     with pytest.raises(PerceptionError, match="strategy='greedy'"):
         _selector("greedy")
+
+
+def test_a_refunded_action_is_not_repeated_and_not_counted():
+    selector = _selector("active", budget=Budget(0, 1))
+    first = selector.choose([], [40.0, 30.0])
+    selector.refund(first)  # e.g. SafeArm refused the way to it
+    second = selector.choose([], [40.0, 30.0])
+    assert (first.index, second.index) == (0, 1) and selector.choose([], [40.0, 30.0]) is None
