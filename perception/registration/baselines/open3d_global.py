@@ -40,19 +40,26 @@ def _features(points: np.ndarray, voxel: float):
 def register_ransac_fpfh(model, scene, *, estimate_scale, rng) -> MethodOutput:
     lib = o3d()
     reg = lib.pipelines.registration
-    # Open3D's RANSAC draws from Open3D's own process-wide generator, not from rng.
-    # Seeding it from rng is the only way ``register(seed=...)`` can keep its promise
-    # of a repeatable answer; it touches Open3D's state only, and only here.
-    lib.utility.random.seed(int(rng.integers(2**31)))
     voxel = VOXEL_FRACTION * _diameter(model)
     src, src_f = _features(scene, voxel)
     tgt, tgt_f = _features(model, voxel)
     dist = MATCH_DISTANCE_VOXELS * voxel
-    result = reg.registration_ransac_based_on_feature_matching(
-        src, tgt, src_f, tgt_f, True, dist, reg.TransformationEstimationPointToPoint(False), 3,
-        [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9),
-         reg.CorrespondenceCheckerBasedOnDistance(dist)],
-        reg.RANSACConvergenceCriteria(RANSAC_MAX_ITERATIONS, RANSAC_CONFIDENCE))
+    # Open3D's RANSAC draws from Open3D's own process-wide generator, not from rng, and its
+    # worker threads share that generator, so which thread draws which sample depends on
+    # scheduling: seeding alone gave a different pose in about 1 of 6 runs on a loaded machine.
+    # Seeded and on one thread the answer repeats; both settings are Open3D's own state, touched
+    # only here and restored afterwards.
+    threads = lib.utility.get_max_threads()
+    lib.utility.set_max_threads(1)
+    try:
+        lib.utility.random.seed(int(rng.integers(2**31)))
+        result = reg.registration_ransac_based_on_feature_matching(
+            src, tgt, src_f, tgt_f, True, dist, reg.TransformationEstimationPointToPoint(False), 3,
+            [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9),
+             reg.CorrespondenceCheckerBasedOnDistance(dist)],
+            reg.RANSACConvergenceCriteria(RANSAC_MAX_ITERATIONS, RANSAC_CONFIDENCE))
+    finally:
+        lib.utility.set_max_threads(threads)
     return _output(result)
 
 
