@@ -1,0 +1,88 @@
+"""Scene segments around a tracked object: support removal, model subtraction, clustering.
+
+All points are (N,3) in the camera frame (m); ``gravity`` is the unit vector of gravity
+in that frame (pointing down).
+"""
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+SUPPORT_BIN_M = 0.005      # height histogram bin of the support-plane search
+SUPPORT_MIN_SHARE = 0.15   # the support plane must hold this share of the cropped points
+
+
+def crop_sphere(points: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
+    """Mask of points within ``radius`` (m) of ``centre``."""
+    return np.einsum("ij,ij->i", points - centre, points - centre) <= radius * radius
+
+
+def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
+    """One point (the first) per occupied voxel of edge ``voxel`` (m); keeps density even."""
+    if voxel <= 0 or len(points) == 0:
+        return points
+    keys = np.floor(points / voxel).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return points[np.sort(first)]
+
+
+def above_support(points: np.ndarray, gravity: np.ndarray, margin: float) -> np.ndarray:
+    """Mask of points more than ``margin`` (m) above the dominant horizontal support plane.
+
+    The support (table) is the most populated height bin along -gravity; the camera sees
+    it from above, so nothing of interest lies below it. When no bin holds
+    ``SUPPORT_MIN_SHARE`` of the points no support is in view and every point is kept.
+    """
+    if len(points) == 0:
+        return np.ones(0, bool)
+    height = points @ -np.asarray(gravity, float)
+    lo = height.min()
+    bins = np.floor((height - lo) / SUPPORT_BIN_M).astype(np.int64)
+    counts = np.bincount(bins)
+    peak = int(np.argmax(counts))
+    if counts[peak] < SUPPORT_MIN_SHARE * len(points):
+        return np.ones(len(points), bool)
+    support = lo + (peak + 1) * SUPPORT_BIN_M  # top of the peak bin
+    return height > support + margin
+
+
+def subtract_model(points: np.ndarray, posed_model: np.ndarray, radius: float) -> np.ndarray:
+    """Mask of points farther than ``radius`` (m) from every posed model point (S_sub)."""
+    if len(points) == 0:
+        return np.ones(0, bool)
+    d, _ = cKDTree(posed_model).query(points, distance_upper_bound=radius)
+    return ~np.isfinite(d)
+
+
+def euclidean_clusters(points: np.ndarray, radius: float, min_size: int) -> np.ndarray:
+    """(N,) segment id per point (0, 1, ... by decreasing size), -1 for segments under ``min_size``.
+
+    Two points share a segment when a chain of points, each within ``radius`` (m) of the
+    next, joins them (single linkage, as PCL's Euclidean cluster extraction).
+    """
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, np.int64)
+    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs), bool), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, raw = connected_components(graph, directed=False)
+    sizes = np.bincount(raw)
+    order = np.argsort(-sizes, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    ids = rank[raw]
+    ids[sizes[raw] < min_size] = -1
+    return ids
+
+
+def human_segments(points: np.ndarray, segment: np.ndarray, hand_points: np.ndarray | None,
+                   max_dist: float) -> set[int]:
+    """Ids of the segments nearest each hand keypoint (within ``max_dist`` m): the "human" ones."""
+    if hand_points is None or len(hand_points) == 0 or len(points) == 0:
+        return set()
+    kept = segment >= 0
+    if not kept.any():
+        return set()
+    d, i = cKDTree(points[kept]).query(np.asarray(hand_points, float), distance_upper_bound=max_dist)
+    return {int(s) for s in segment[kept][i[np.isfinite(d)]]}
