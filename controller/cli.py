@@ -49,6 +49,7 @@ def bench_names() -> list[str]:
 
 def _cmd_bench(args) -> int:
     names = bench_names()
+    args.name = args.name.replace("-", "_")  # `cell bench tactile-log` runs bench/tactile_log.py
     if args.name not in names:
         print(f"unknown benchmark {args.name!r}; available: {', '.join(names) or 'none'}", file=sys.stderr)
         return 2

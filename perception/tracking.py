@@ -1,6 +1,7 @@
 """6-DoF object tracking in depth images by Particle Swarm Optimisation (the seed's tracker).
 
-Each frame, a swarm searches a pose correction around a constant-velocity prediction.
+Each frame, a swarm searches a pose correction around a prediction (the last pose, its
+centroid moved on at constant velocity).
 A particle is a 6-vector: a translation (m) and a rotation vector (rad) about the
 predicted model centroid, both in the camera frame. Its cost is the seed's robust
 depth cost over the model points visible from the camera:
@@ -37,7 +38,7 @@ class PSOParams:
     th_dist: float = 0.012          # inlier depth residual bound
     outlier_gain: float = 10.0
     outlier_centre: float = 0.5
-    prior_weight: float = 0.02      # cost of a correction of max_translation / max_rotation
+    prior_weight: float = 0.1       # cost of a correction of max_translation / max_rotation
     zbuffer_px: int = 6             # z-buffer cell (px) of the self-occlusion test
     zbuffer_tol: float = 0.01       # points this far behind the nearest in their cell are hidden
     max_points: int = 600           # model points used by the cost (evenly subsampled)
@@ -116,10 +117,18 @@ class PSOTracker:
         self._T, self._T_prev = T_first.copy(), None
 
     def predict(self) -> np.ndarray:
-        """Constant-velocity prediction from the last two poses."""
+        """The last pose moved on by the last step's translation of the model centroid.
+
+        Rotation is not extrapolated: along a direction the depth cannot see (a bowl's
+        spin) a small error would otherwise feed on itself frame after frame.
+        """
         if self._T_prev is None:
             return self._T
-        return (self._T @ np.linalg.inv(self._T_prev)) @ self._T
+        c = self.model.mean(axis=0)
+        step = (self._T[:3, :3] @ c + self._T[:3, 3]) - (self._T_prev[:3, :3] @ c + self._T_prev[:3, 3])
+        out = self._T.copy()
+        out[:3, 3] += step
+        return out
 
     def step(self, depth_m: np.ndarray, *, first: bool = False) -> TrackStep:
         """Track into a new depth image (metres, 0 = no reading). ``first``: keep the given pose."""

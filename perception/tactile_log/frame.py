@@ -31,9 +31,11 @@ class LogParams:
     min_segment: int = 8            # points; smaller segments are noise
     voxel: float = 0.004            # downsampling of the cropped cloud
     crop_margin: float = 0.25       # cloud kept within the model's bounding radius plus this
-    support_margin: float = 0.012   # points this close above the support plane belong to it
-    keypoint_max_dist: float = 0.06  # a keypoint names a segment only when this close to it
+    support_margin: float = 0.006   # points this close above the support plane belong to it (~3 sigma of depth noise)
+    keypoint_max_dist: float = 0.045 # a keypoint votes for a segment only when this close to it
+    hand_votes: float = 0.05        # share of the lifted keypoints a segment needs to be human
     silhouette_cell: float = 0.01   # raster of the gravity projection
+    bottom_band: float = 0.01       # an object's bottom layer: a centroid up to here is under it
 
     def __post_init__(self):
         for name, value in vars(self).items():
@@ -52,31 +54,38 @@ class FrameLabels:
     segment_types: dict        # segment id -> type code (GRASPED for human ones)
 
 
-def scene_points(cloud: np.ndarray, posed_model: np.ndarray, gravity: np.ndarray, params: LogParams) -> np.ndarray:
-    """The frame's points near the object, above the support, without the object (S_sub)."""
-    centre = posed_model.mean(axis=0)
-    radius = float(np.linalg.norm(posed_model - centre, axis=1).max()) + params.crop_margin
+def scene_points(cloud: np.ndarray, posed_surface: np.ndarray, gravity: np.ndarray, params: LogParams) -> np.ndarray:
+    """The frame's points near the object, above the support, without the object (S_sub).
+
+    ``posed_surface`` is the posed model, densely sampled: a sparse model leaves gaps
+    wider than ``subtract_radius`` on large objects, and their own points would survive.
+    """
+    centre = posed_surface.mean(axis=0)
+    radius = float(np.linalg.norm(posed_surface - centre, axis=1).max()) + params.crop_margin
     near = voxel_downsample(cloud[crop_sphere(cloud, centre, radius)], params.voxel)
     near = near[above_support(near, gravity, params.support_margin)]
-    return near[subtract_model(near, posed_model, params.subtract_radius)]
+    return near[subtract_model(near, posed_surface, params.subtract_radius)]
 
 
 def label_frame(model: np.ndarray, T_camera_object: np.ndarray, cloud: np.ndarray, gravity: np.ndarray,
-                hand_points: np.ndarray | None = None, params: LogParams = LogParams()) -> FrameLabels:
+                hand_points: np.ndarray | None = None, params: LogParams = LogParams(),
+                surface: np.ndarray | None = None) -> FrameLabels:
     """Types of the model points ``model`` (object frame) in a frame with cloud ``cloud``.
 
     ``cloud`` (camera frame, m), ``T_camera_object`` the tracked pose, ``gravity`` the
     unit gravity direction in the camera frame, ``hand_points`` the 3D hand keypoints
-    (camera frame) or None when no hand is known in this frame.
+    (camera frame) or None when no hand is known in this frame. ``surface`` (object
+    frame) is a denser sampling of the model for the subtraction (default: ``model``).
     """
     g = np.asarray(gravity, float)
     if g.shape != (3,) or not np.isclose(np.linalg.norm(g), 1.0, atol=1e-3):
         raise PerceptionError(f"gravity {g.tolist()} must be a unit 3-vector in the camera frame")
     posed = apply(T_camera_object, np.asarray(model, float))
-    sub = scene_points(np.asarray(cloud, float).reshape(-1, 3), posed, g, params)
+    dense = posed if surface is None else apply(T_camera_object, np.asarray(surface, float))
+    sub = scene_points(np.asarray(cloud, float).reshape(-1, 3), dense, g, params)
     seg = euclidean_clusters(sub, params.cluster_radius, params.min_segment)
-    human = human_segments(sub, seg, hand_points, params.keypoint_max_dist)
-    seg_types = _segment_types(sub, seg, human, Silhouette.of(posed, g, params.silhouette_cell))
+    human = human_segments(sub, seg, hand_points, params.keypoint_max_dist, params.hand_votes)
+    seg_types = _segment_types(sub, seg, human, Silhouette.of(dense, g, params.silhouette_cell), params.bottom_band)
     types = np.full(len(posed), NONE, np.uint8)
     kept = seg >= 0
     if kept.any():
@@ -87,7 +96,7 @@ def label_frame(model: np.ndarray, T_camera_object: np.ndarray, cloud: np.ndarra
     return FrameLabels(types, sub, seg, frozenset(human), seg_types)
 
 
-def _segment_types(points: np.ndarray, seg: np.ndarray, human: set, silhouette: Silhouette) -> dict:
+def _segment_types(points: np.ndarray, seg: np.ndarray, human: set, silhouette: Silhouette, band: float) -> dict:
     """Type of every segment: GRASPED for human segments, L(centroid) for the others."""
     count = int(seg.max()) + 1 if len(seg) and seg.max() >= 0 else 0
     if count == 0:
@@ -96,5 +105,5 @@ def _segment_types(points: np.ndarray, seg: np.ndarray, human: set, silhouette: 
     sums = np.zeros((count, 3))
     np.add.at(sums, seg[kept], points[kept])
     centroids = sums / np.bincount(seg[kept], minlength=count)[:, None]
-    rel = relation(centroids, silhouette)
+    rel = relation(centroids, silhouette, band)
     return {s: (GRASPED if s in human else int(rel[s])) for s in range(count)}

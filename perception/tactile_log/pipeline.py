@@ -62,11 +62,12 @@ def hand_points_of(frame: FrameInput, K: np.ndarray) -> np.ndarray | None:
 
 def run_log(frames: Iterable[FrameInput], model: np.ndarray, K: np.ndarray, T_first: np.ndarray, *,
             params: LogParams = LogParams(), pso: PSOParams = PSOParams(), seed: int = 0, cloud_stride: int = 2,
-            progress: Callable[[int], None] | None = None) -> LogRun:
+            surface: np.ndarray | None = None, progress: Callable[[int], None] | None = None) -> LogRun:
     """Track from ``T_first`` (the first frame's T_camera_object) and log every frame.
 
-    ``model`` (N,3) object-frame points (m), ``K`` the 3x3 pinhole intrinsics of the
-    depth image. ``progress(i)`` is called after frame i.
+    ``model`` (N,3) object-frame points (m) carry the log; ``surface`` (object frame), a
+    denser sampling of the same object, serves the model subtraction (default: ``model``).
+    ``K`` the 3x3 pinhole intrinsics of the depth image. ``progress(i)`` is called after frame i.
     """
     model = np.asarray(model, float)
     tracker = PSOTracker(model, K, T_first, params=pso, seed=seed)
@@ -76,7 +77,7 @@ def run_log(frames: Iterable[FrameInput], model: np.ndarray, K: np.ndarray, T_fi
         T = tracker.step(frame.depth_m, first=(i == 0)).T_camera_object
         cloud, _, _ = depth_to_cloud(frame.depth_m, K, 1.0, stride=cloud_stride)
         hands = hand_points_of(frame, K)
-        labels = label_frame(model, T, cloud, frame.gravity, hands, params)
+        labels = label_frame(model, T, cloud, frame.gravity, hands, params, surface)
         run.log.add(frame.t_s, labels.types)
         run.seconds += time.perf_counter() - start
         run.poses.append(T)

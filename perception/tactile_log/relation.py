@@ -5,9 +5,13 @@ rasterised at ``cell`` metres, closed (one cell dilation, holes filled) so the g
 between sparse model points do not count as outside. With heights measured up
 (along -gravity) and the model's height span [h_min, h_max]:
 
-- ``under``: the centroid projects inside the silhouette and lies below h_min;
-- ``in``: it projects inside the silhouette and lies within [h_min, h_max] (a cavity);
+- ``under``: the centroid projects inside the silhouette and lies below h_min + band;
+- ``in``: it projects inside the silhouette and lies within (h_min + band, h_max] (a cavity);
 - ``on``: anything else (above the object, or beside it, outside the silhouette).
+
+``band`` (1 cm by default) is the object's bottom layer: what the object rests on is a
+support even when its centroid sits at the object's bottom height (a flat tray under a
+bowl), while a ball in a mug sits its radius above the mug's floor.
 """
 
 from dataclasses import dataclass
@@ -62,11 +66,12 @@ class Silhouette:
         return np.atleast_2d(points) @ self.basis[2]
 
 
-def relation(centroids: np.ndarray, silhouette: Silhouette) -> np.ndarray:
+def relation(centroids: np.ndarray, silhouette: Silhouette, band: float = 0.01) -> np.ndarray:
     """(K,) type code (ON, IN or UNDER) of each segment centroid (K,3)."""
     inside = silhouette.contains(centroids)
     h = silhouette.height(centroids)
+    bottom = silhouette.h_min + band
     out = np.full(len(h), ON, np.uint8)
-    out[inside & (h < silhouette.h_min)] = UNDER
-    out[inside & (h >= silhouette.h_min) & (h <= silhouette.h_max)] = IN
+    out[inside & (h <= bottom)] = UNDER
+    out[inside & (h > bottom) & (h <= silhouette.h_max)] = IN
     return out

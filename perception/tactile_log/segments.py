@@ -77,12 +77,19 @@ def euclidean_clusters(points: np.ndarray, radius: float, min_size: int) -> np.n
 
 
 def human_segments(points: np.ndarray, segment: np.ndarray, hand_points: np.ndarray | None,
-                   max_dist: float) -> set[int]:
-    """Ids of the segments nearest each hand keypoint (within ``max_dist`` m): the "human" ones."""
+                   max_dist: float, min_share: float = 0.2) -> set[int]:
+    """Ids of the "human" segments: those nearest to the hand keypoints.
+
+    Each keypoint votes for the segment of its nearest point (within ``max_dist`` m); a
+    segment is human with at least ``min_share`` of the votes (and at least one). The vote
+    keeps a keypoint lifted onto an occluder (its depth is the object's, not the hand's)
+    from naming whatever segment lies nearest to that occluder.
+    """
     if hand_points is None or len(hand_points) == 0 or len(points) == 0:
         return set()
     kept = segment >= 0
     if not kept.any():
         return set()
     d, i = cKDTree(points[kept]).query(np.asarray(hand_points, float), distance_upper_bound=max_dist)
-    return {int(s) for s in segment[kept][i[np.isfinite(d)]]}
+    votes = np.bincount(segment[kept][i[np.isfinite(d)]])
+    return {int(s) for s in np.flatnonzero(votes >= max(1.0, min_share * len(hand_points)))}

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from core.transforms import look_at, make_T
 from perception.tactile_log.types import GRASPED, IN, ON, UNDER
 from sim_fakes.demos.hand import make_hand
-from sim_fakes.demos.tools import make_ball, make_block, make_tool
+from sim_fakes.demos.tools import TRAY_FLOOR, make_ball, make_block, make_tool
 from sim_fakes.world.shapes import ShapeInstance
 
 PARKED = make_T(t=[0.0, 0.0, -5.0])  # under the table: never seen, never near
@@ -155,7 +155,7 @@ def _bowl_onto_tray(rng, n: int, logged: str) -> DemoScript:
     p = bowl.params
     T_tray = make_T(rot("z", rng.uniform(-0.3, 0.3)))
     # the hand holds the rim on the side away from the camera (+y), so its forearm leans away
-    rest = make_T(rot("z", np.pi / 2 + rng.uniform(-0.4, 0.4)), [rng.uniform(-0.03, 0.03), 0, 0.008])
+    rest = make_T(rot("z", np.pi / 2 + rng.uniform(-0.4, 0.4)), [rng.uniform(-0.03, 0.03), 0, TRAY_FLOOR])
     start = make_T(rot("x", rng.uniform(-0.15, 0.15)), [-0.06, 0.10, 0.12]) @ make_T(rest[:3, :3])
     hand, kp = make_hand(0.003, depth=0.022)
     R_hand = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]]) @ rot("x", 0.5)  # from above, leaning out

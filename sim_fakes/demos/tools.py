@@ -12,6 +12,7 @@ from sim_fakes.world import make_shape
 from sim_fakes.world.mesh_builders import Part, box, rounded_box
 from sim_fakes.world.shapes import ShapeInstance, _open_vessel
 
+TRAY_FLOOR = 0.012  # m, the tray plate: thicker than the table's depth noise band
 TOOLS = ("bowl", "dish", "hammer", "mug", "tray", "spoon")
 
 # The sim camera reports a semantic class per pixel from SEMANTIC_CLASSES, which knows
@@ -63,9 +64,9 @@ def _hammer(p: dict) -> tuple[Part, ...]:
 
 
 def _tray(p: dict) -> tuple[Part, ...]:
-    """Flat base plate with four rim walls (8 mm thick) around it."""
+    """Flat base plate (``TRAY_FLOOR`` thick) with four rim walls (8 mm thick) around it."""
     sx, sy, rh, w = p["size_x"], p["size_y"], p["rim_height"], 0.008
-    base = rounded_box((sx, sy, 0.008), corner=0.02, edge=0.002, name="base")
+    base = rounded_box((sx, sy, TRAY_FLOOR), corner=0.02, edge=0.002, name="base")
     rims = [box((sx, w, rh), center=(0.0, sgn * (sy - w) / 2, rh / 2), name=f"rim_y{sgn:+d}") for sgn in (-1, 1)]
     rims += [box((w, sy - 2 * w + 0.004, rh), center=(sgn * (sx - w) / 2, 0.0, rh / 2), name=f"rim_x{sgn:+d}")
              for sgn in (-1, 1)]
