@@ -28,8 +28,8 @@ from core.errors import PerceptionError
 class PSOParams:
     """Swarm size, search box and cost shape; lengths in m, angles in rad."""
 
-    particles: int = 36
-    iterations: int = 18
+    particles: int = 30
+    iterations: int = 16
     max_translation: float = 0.03   # search half-width per axis around the prediction
     max_rotation: float = 0.2
     inertia: float = 0.72
@@ -41,7 +41,7 @@ class PSOParams:
     prior_weight: float = 0.1       # cost of a correction of max_translation / max_rotation
     zbuffer_px: int = 6             # z-buffer cell (px) of the self-occlusion test
     zbuffer_tol: float = 0.01       # points this far behind the nearest in their cell are hidden
-    max_points: int = 600           # model points used by the cost (evenly subsampled)
+    max_points: int = 400           # model points used by the cost (evenly subsampled)
 
 
 def _transform(deltas: np.ndarray, T: np.ndarray, centre: np.ndarray) -> np.ndarray:
@@ -63,7 +63,7 @@ class DepthCost:
 
     def __call__(self, poses: np.ndarray) -> np.ndarray:
         p, (h, w) = self.p, self.depth.shape
-        pts = np.einsum("pij,nj->pni", poses[:, :3, :3], self.model) + poses[:, None, :3, 3]
+        pts = np.matmul(self.model[None], poses[:, :3, :3].transpose(0, 2, 1)) + poses[:, None, :3, 3]
         z = pts[..., 2]
         front = z > 1e-3
         zs = np.where(front, z, 1.0)

@@ -39,7 +39,7 @@ class LogRun:
     log: TactileLog
     poses: list = field(default_factory=list)       # T_camera_object per frame
     hands: list = field(default_factory=list)       # (M,3) hand points used per frame
-    seconds: float = 0.0                            # tracking + labelling wall time
+    seconds: float = 0.0                            # wall time: reading, tracking, labelling
 
     @property
     def fps(self) -> float:
@@ -72,18 +72,18 @@ def run_log(frames: Iterable[FrameInput], model: np.ndarray, K: np.ndarray, T_fi
     model = np.asarray(model, float)
     tracker = PSOTracker(model, K, T_first, params=pso, seed=seed)
     run = LogRun(TactileLog(model))
-    for i, frame in enumerate(frames):
-        start = time.perf_counter()
+    start = time.perf_counter()
+    for i, frame in enumerate(frames):  # the clock runs while frames are read too
         T = tracker.step(frame.depth_m, first=(i == 0)).T_camera_object
         cloud, _, _ = depth_to_cloud(frame.depth_m, K, 1.0, stride=cloud_stride)
         hands = hand_points_of(frame, K)
         labels = label_frame(model, T, cloud, frame.gravity, hands, params, surface)
         run.log.add(frame.t_s, labels.types)
-        run.seconds += time.perf_counter() - start
         run.poses.append(T)
         run.hands.append(hands if hands is not None else np.zeros((0, 3)))
         if progress is not None:
             progress(i)
+    run.seconds = time.perf_counter() - start
     if not run.poses:
         raise PerceptionError("the sequence holds no frames; nothing to log")
     return run

@@ -22,8 +22,11 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     """One point (the first) per occupied voxel of edge ``voxel`` (m); keeps density even."""
     if voxel <= 0 or len(points) == 0:
         return points
-    keys = np.floor(points / voxel).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    ijk = np.floor(points / voxel).astype(np.int64)
+    ijk -= ijk.min(axis=0)
+    span = ijk.max(axis=0) + 1
+    keys = (ijk[:, 0] * span[1] + ijk[:, 1]) * span[2] + ijk[:, 2]  # one int per voxel: a 1-D unique is fast
+    _, first = np.unique(keys, return_index=True)
     return points[np.sort(first)]
 
 
