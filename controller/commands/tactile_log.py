@@ -44,8 +44,9 @@ def register(subparsers) -> None:
 class ProgressBar:
     """A one-line text progress bar on stderr."""
 
-    def __init__(self, total: int, label: str = "frames", stream=sys.stderr, width: int = 30):
-        self.total, self.label, self.stream, self.width = max(1, total), label, stream, width
+    def __init__(self, total: int, label: str = "frames", stream=None, width: int = 30):
+        self.total, self.label, self.width = max(1, total), label, width
+        self.stream = stream or sys.stderr  # looked up now: tests and callers may swap sys.stderr
 
     def __call__(self, i: int) -> None:
         done = i + 1
