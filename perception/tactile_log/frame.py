@@ -30,7 +30,7 @@ class LogParams:
     cluster_radius: float = 0.015   # Euclidean clustering link distance
     min_segment: int = 8            # points; smaller segments are noise
     voxel: float = 0.004            # downsampling of the cropped cloud
-    crop_margin: float = 0.25       # cloud kept within the model's bounding radius plus this
+    crop_margin: float = 0.15       # cloud kept within the model's bounding radius plus this
     support_margin: float = 0.006   # points this close above the support plane belong to it (~3 sigma of depth noise)
     keypoint_max_dist: float = 0.045 # a keypoint votes for a segment only when this close to it
     hand_votes: float = 0.05        # share of the lifted keypoints a segment needs to be human
