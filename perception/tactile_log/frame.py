@@ -32,8 +32,7 @@ class LogParams:
     voxel: float = 0.004            # downsampling of the cropped cloud
     crop_margin: float = 0.15       # cloud kept within the model's bounding radius plus this
     support_margin: float = 0.006   # points this close above the support plane belong to it (~3 sigma of depth noise)
-    keypoint_max_dist: float = 0.045 # a keypoint votes for a segment only when this close to it
-    hand_votes: float = 0.05        # share of the lifted keypoints a segment needs to be human
+    keypoint_max_dist: float = 0.015  # a keypoint names the segment it lies on, within this
     silhouette_cell: float = 0.01   # raster of the gravity projection
     bottom_band: float = 0.01       # an object's bottom layer: a centroid up to here is under it
 
@@ -84,7 +83,7 @@ def label_frame(model: np.ndarray, T_camera_object: np.ndarray, cloud: np.ndarra
     dense = posed if surface is None else apply(T_camera_object, np.asarray(surface, float))
     sub = scene_points(np.asarray(cloud, float).reshape(-1, 3), dense, g, params)
     seg = euclidean_clusters(sub, params.cluster_radius, params.min_segment)
-    human = human_segments(sub, seg, hand_points, params.keypoint_max_dist, params.hand_votes)
+    human = human_segments(sub, seg, hand_points, params.keypoint_max_dist)
     seg_types = _segment_types(sub, seg, human, Silhouette.of(dense, g, params.silhouette_cell), params.bottom_band)
     types = np.full(len(posed), NONE, np.uint8)
     kept = seg >= 0

@@ -80,13 +80,13 @@ def euclidean_clusters(points: np.ndarray, radius: float, min_size: int) -> np.n
 
 
 def human_segments(points: np.ndarray, segment: np.ndarray, hand_points: np.ndarray | None,
-                   max_dist: float, min_share: float = 0.2) -> set[int]:
-    """Ids of the "human" segments: those nearest to the hand keypoints.
+                   max_dist: float) -> set[int]:
+    """Ids of the "human" segments: those a hand keypoint lies on (within ``max_dist`` m).
 
-    Each keypoint votes for the segment of its nearest point (within ``max_dist`` m); a
-    segment is human with at least ``min_share`` of the votes (and at least one). The vote
-    keeps a keypoint lifted onto an occluder (its depth is the object's, not the hand's)
-    from naming whatever segment lies nearest to that occluder.
+    A lifted keypoint sits on whatever surface its pixel sees. When that is the hand, it
+    lies on a hand segment; when the hand is hidden behind the tool it lies on the tool,
+    which S_sub no longer holds, and must not name whichever segment is merely nearest
+    (a ball in the mug a few cm away): hence the tight bound.
     """
     if hand_points is None or len(hand_points) == 0 or len(points) == 0:
         return set()
@@ -94,5 +94,4 @@ def human_segments(points: np.ndarray, segment: np.ndarray, hand_points: np.ndar
     if not kept.any():
         return set()
     d, i = cKDTree(points[kept]).query(np.asarray(hand_points, float), distance_upper_bound=max_dist)
-    votes = np.bincount(segment[kept][i[np.isfinite(d)]])
-    return {int(s) for s in np.flatnonzero(votes >= max(1.0, min_share * len(hand_points)))}
+    return {int(s) for s in segment[kept][i[np.isfinite(d)]]}

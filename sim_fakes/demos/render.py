@@ -106,8 +106,8 @@ def generate_dataset(out_dir: Path, seed: int, demos=None, frames: int = 24) -> 
     if unknown:
         raise ValueError(f"unknown demonstrations {unknown}; available: {', '.join(DEMOS)}")
     out = []
-    for i, name in enumerate(names):
-        rng = np.random.default_rng([seed, i])
+    for name in names:
+        rng = np.random.default_rng([seed, list(DEMOS).index(name)])  # a demo's scene does not depend on the others
         script = DEMOS[name](rng, frames)
         out.append(write_demo(script, Path(out_dir) / name, int(rng.integers(2**31))))
     return out

@@ -92,7 +92,8 @@ def test_a_keypoint_lifted_onto_an_occluder_does_not_name_a_segment():
     pts = np.vstack([hand, other])
     ids = euclidean_clusters(pts, 0.015, 8)
     keypoints = np.vstack([hand[:20], [[0.1, 0.0, 0.47]]])  # one stray keypoint next to the other ball
-    assert human_segments(pts, ids, keypoints, 0.045, 0.1) == {int(ids[0])}
+    assert human_segments(pts, ids, keypoints, 0.015) == {int(ids[0])}
+    assert human_segments(pts, ids, keypoints, 0.06) == {int(ids[0]), int(ids[-1])}  # a loose bound would name it
 
 
 def test_bad_gravity_and_params_are_refused(model):
