@@ -6,7 +6,9 @@ ground truth, which comes from the script's geometry (docs/tactile_log.md). Prec
 type k = frames x points labelled k that are truly k / all labelled k, pooled over every
 demonstration, frame by frame (baseline) and after the single-task assumption (STA);
 recall likewise over the truly-k ones. Tracking error: ADD (m) per frame against the
-scripted pose. fps: frames per second of tracking + labelling (reading included).
+scripted pose. fps: frames per wall-clock second of reading, tracking and labelling
+(the target's figure); fps_cpu: frames per CPU second of this process (all its threads),
+which says what a quiet machine would give when others load the cores.
 
 Run: ``cell bench tactile-log --json FILE [--seed S] [--data DIR] [--plot PNG]``.
 """
@@ -72,7 +74,7 @@ def run_demo(path: Path, seed: int) -> dict:
     sta, dominant = single_task(labels)
     adds = [metrics.add(T, Tt, model) for T, Tt in zip(run.poses, poses_true)]
     return {"demo": path.name, "frames": len(labels), "dominant": None if dominant is None else TYPE_NAMES[dominant],
-            "baseline": score(labels, types), "sta": score(sta, types), "add_m": adds, "seconds": run.seconds,
+            "baseline": score(labels, types), "sta": score(sta, types), "add_m": adds, "seconds": run.seconds, "cpu_seconds": run.cpu_seconds,
             "final_types": run.log.summary_types(sta=True), "model": model}
 
 
@@ -80,9 +82,11 @@ def summarise(results: list[dict]) -> dict:
     base, sta = merge([r["baseline"] for r in results]), merge([r["sta"] for r in results])
     adds = np.concatenate([r["add_m"] for r in results])
     frames, secs = sum(r["frames"] for r in results), sum(r["seconds"] for r in results)
+    cpu = sum(r["cpu_seconds"] for r in results)
     return {"precision_baseline": rates(base, "pred"), "precision_sta": rates(sta, "pred"),
             "recall_sta": rates(sta, "true"), "tracking_add_mean_m": round(float(adds.mean()), 5),
-            "tracking_add_max_m": round(float(adds.max()), 5), "fps": round(frames / secs, 2)}
+            "tracking_add_max_m": round(float(adds.max()), 5), "fps": round(frames / secs, 2),
+            "fps_cpu": round(frames / cpu, 2)}
 
 
 def targets_met(s: dict) -> dict:

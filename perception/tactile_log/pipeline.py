@@ -40,6 +40,7 @@ class LogRun:
     poses: list = field(default_factory=list)       # T_camera_object per frame
     hands: list = field(default_factory=list)       # (M,3) hand points used per frame
     seconds: float = 0.0                            # wall time: reading, tracking, labelling
+    cpu_seconds: float = 0.0                        # CPU time of this process over the same span
 
     @property
     def fps(self) -> float:
@@ -72,7 +73,7 @@ def run_log(frames: Iterable[FrameInput], model: np.ndarray, K: np.ndarray, T_fi
     model = np.asarray(model, float)
     tracker = PSOTracker(model, K, T_first, params=pso, seed=seed)
     run = LogRun(TactileLog(model))
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for i, frame in enumerate(frames):  # the clock runs while frames are read too
         T = tracker.step(frame.depth_m, first=(i == 0)).T_camera_object
         cloud, _, _ = depth_to_cloud(frame.depth_m, K, 1.0, stride=cloud_stride)
@@ -83,7 +84,7 @@ def run_log(frames: Iterable[FrameInput], model: np.ndarray, K: np.ndarray, T_fi
         run.hands.append(hands if hands is not None else np.zeros((0, 3)))
         if progress is not None:
             progress(i)
-    run.seconds = time.perf_counter() - start
+    run.seconds, run.cpu_seconds = time.perf_counter() - start, time.process_time() - cpu_start
     if not run.poses:
         raise PerceptionError("the sequence holds no frames; nothing to log")
     return run
