@@ -11,10 +11,3 @@ TYPE_COLOURS = {  # RGB of the coloured PLY and the PNG strip
     UNDER: (255, 0, 0),      # red
 }
 
-
-def type_code(name: str) -> int:
-    """Code of a type name; PerceptionError-free ValueError naming the valid names."""
-    try:
-        return TYPE_NAMES.index(name)
-    except ValueError:
-        raise ValueError(f"unknown interaction type {name!r}; valid: {', '.join(TYPE_NAMES)}") from None

@@ -37,6 +37,7 @@ GRAVITY_WORLD = np.array([0.0, 0.0, -1.0])
 
 def _camera(world: World, clock: SimClock, seed: int) -> SimCamera:
     config = CameraConfig(kind="sim", intrinsics=DEMO_INTRINSICS, depth_min_m=0.2, depth_max_m=3.0, fps=10.0)
+    # no pose source: the demo camera is static and rendered with render(T_world_camera)
     return SimCamera(config, world, lambda: None, DEMO_NOISE, clock, seed=seed)
 
 
