@@ -66,3 +66,15 @@ def chamfer_distance(a: np.ndarray, b: np.ndarray) -> float:
     d_ab, _ = cKDTree(b).query(a)
     d_ba, _ = cKDTree(a).query(b)
     return float(d_ab.mean() + d_ba.mean())
+
+
+def chamfer_directions(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """(mean NN distance a->b, mean NN distance b->a), plain distances in point units.
+
+    With a = a reconstruction and b = the truth, the first is its accuracy and
+    the second its completeness; their mean is the Chamfer distance reported by
+    the reconstruction benchmark (half of :func:`chamfer_distance`).
+    """
+    d_ab, _ = cKDTree(b).query(a)
+    d_ba, _ = cKDTree(a).query(b)
+    return float(d_ab.mean()), float(d_ba.mean())
