@@ -69,7 +69,7 @@ def run_training(categories, out: Path, *, epochs: int, seed: int, steps_per_epo
     history = []
     bar = _progress(epochs * steps_per_epoch, progress)
     meta = {"seed": seed, "data_version": DATA_VERSION, "train": asdict(cfg), "pool_size": pool_size,
-            "threads": threads, "torch": torch.__version__, "machine": platform.node() or "unknown",
+            "threads": threads, "torch": str(torch.__version__), "machine": platform.node() or "unknown",
             "command": command}
 
     def on_step(step, loss):

@@ -82,10 +82,19 @@ def instance_seed(seed: int, split: str, category: str, index: int) -> np.random
 
 def make_instance(seed: int, split: str, category: str, index: int,
                   samples: int = POOL_SAMPLES) -> Instance:
+    return make_instance_and_truth(seed, split, category, index, samples)[0]
+
+
+def make_instance_and_truth(seed: int, split: str, category: str, index: int,
+                            samples: int = POOL_SAMPLES, truth_points: int = 0
+                            ) -> tuple[Instance, np.ndarray]:
+    """The instance and ``truth_points`` further surface samples drawn independently of
+    the ones observations come from (object frame, m): the benchmark's ground truth."""
     rng = np.random.default_rng(instance_seed(seed, split, category, index))
     shape = make_shape(category, rng)
     surface, normals = sample_surface(shape.parts, samples, rng)
-    return Instance(category, surface.astype(np.float32), normals.astype(np.float32))
+    truth = sample_surface(shape.parts, truth_points, rng)[0] if truth_points else np.empty((0, 3))
+    return Instance(category, surface.astype(np.float32), normals.astype(np.float32)), truth
 
 
 def visible(points: np.ndarray, normals: np.ndarray, toward: np.ndarray) -> np.ndarray:

@@ -47,7 +47,10 @@ def load(path=None):
         raise ConfigError(f"reconstruction checkpoint {path} does not exist; train one with "
                           "`cell train reconstruction --out FILE` or use the shipped "
                           f"{SHIPPED}")
-    payload = torch.load(path, map_location="cpu", weights_only=True)
+    # weights_only: a checkpoint is data, never code. TorchVersion (a str) is allowed
+    # because the first shipped checkpoint's meta recorded torch.__version__ as is.
+    with torch.serialization.safe_globals([torch.torch_version.TorchVersion]):
+        payload = torch.load(path, map_location="cpu", weights_only=True)
     fix = f"; retrain it with `cell train reconstruction --out {path}` (see {SHIPPED_DIR / 'TRAINED.md'})"
     if payload.get("format") != FORMAT:
         raise ConfigError(f"checkpoint {path}: format={payload.get('format')!r}, this code reads "
