@@ -4,8 +4,9 @@ Protocol: for every category, ``--instances`` instances from the ``bench`` split
 (instance seeds derived from (--seed, split, category, index); training used the
 ``train`` split, so they are never training instances), each upright at a random
 yaw and table position, observed at the seed's budgets: 3 camera views + 5
-touches (``visuo_tactile``, an opaque target) and 20 touches only
-(``touch_only``, a transparent target), the generator of
+touches (``visuo_tactile``, an opaque target), 20 touches only
+(``touch_only``, a transparent target) and, beyond the seed's budgets, 1 view + 5
+touches (``one_view``: a few hundred camera points on one side), the generator of
 ``sim_fakes/reconstruction_data.py``. Each input goes through ``reconstruct``
 with the shipped checkpoint (or --checkpoint).
 
@@ -30,7 +31,8 @@ import numpy as np
 from core.transforms import apply
 from perception.metrics import chamfer_directions
 
-MODES = {"visuo_tactile": (3, 5), "touch_only": (0, 20)}  # (views, touches)
+# (views, touches): the seed's budgets, plus one view (a few hundred points on one side)
+MODES = {"visuo_tactile": (3, 5), "touch_only": (0, 20), "one_view": (1, 5)}
 TRUTH_POINTS = 8192
 TARGETS_CM = {"visuo_tactile": 1.0, "touch_only": 1.5}
 TARGET_REDUCTION = 0.40
@@ -98,9 +100,9 @@ def by_category(rows, categories) -> dict:
 
 def targets(summaries: dict) -> dict:
     out = {}
-    for mode, s in summaries.items():
-        a = s["all"]
-        out[f"{mode}_cd_below_{TARGETS_CM[mode]}cm"] = {"value": a["cd_cm"], "met": a["cd_cm"] < TARGETS_CM[mode]}
+    for mode, limit in TARGETS_CM.items():
+        a = summaries[mode]["all"]
+        out[f"{mode}_cd_below_{limit}cm"] = {"value": a["cd_cm"], "met": a["cd_cm"] < limit}
         red = 1.0 - a["cd_cm"] / a["cd_input_cm"]
         out[f"{mode}_cd_reduction_at_least_40pct"] = {"value": red, "met": red >= TARGET_REDUCTION}
         out[f"{mode}_infer_below_50ms"] = {"value": a["infer_ms"], "met": a["infer_ms"] < TARGET_INFER_MS}
@@ -116,7 +118,7 @@ def main(argv) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
     categories = CATEGORIES if args.categories == "all" else tuple(args.categories.split(","))
-    net, meta = load_model(args.checkpoint)
+    _, meta = load_model(args.checkpoint)
     start = time.perf_counter()
     run_one(categories[0], "visuo_tactile", 0, args.seed, args.checkpoint)  # warm-up, not timed
     rows = [run_one(c, m, i, args.seed, args.checkpoint)
@@ -137,6 +139,7 @@ def main(argv) -> int:
                      "wall_s": time.perf_counter() - start},
         "summary": summaries["visuo_tactile"],
         "summary_touch_only": summaries["touch_only"],
+        "summary_one_view": summaries["one_view"],
         "details": {m: {c: details([r for r in clean if r["mode"] == m and (c == "all" or r["category"] == c)])
                         for c in (*categories, "all")} for m in MODES},
         "targets": targets(summaries),
@@ -144,5 +147,6 @@ def main(argv) -> int:
     }
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(report, indent=1))
-    print(json.dumps({k: report[k] for k in ("summary", "summary_touch_only", "targets")}, indent=1))
+    print(json.dumps({k: report[k] for k in ("summary", "summary_touch_only", "summary_one_view", "targets")},
+                     indent=1))
     return 0

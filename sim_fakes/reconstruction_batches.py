@@ -11,8 +11,16 @@ import numpy as np
 
 from perception.reconstruction.canonical import normalise
 from perception.reconstruction.train import Batch
-from sim_fakes.reconstruction_data import (Budget, Instance, make_instance, random_budget,
-                                           resample, sample)
+from sim_fakes.reconstruction_data import (
+    TOUCH_ONLY,
+    VISUO_TACTILE,
+    Budget,
+    Instance,
+    make_instance,
+    random_budget,
+    resample,
+    sample,
+)
 
 _BATCH_TAG, _VAL_TAG = 7919, 104729  # keep batch generators apart from instance seeds
 
@@ -64,7 +72,7 @@ class TrainingStream:
 
 
 def validation_batches(categories, seed: int, per_category: int = 8, input_points: int = 384,
-                       budgets=(Budget(3, 5), Budget(0, 20))) -> list[Batch]:
+                       budgets=(VISUO_TACTILE, TOUCH_ONLY)) -> list[Batch]:
     """Fixed held-out batches (split ``val``): one batch per category and budget."""
     out = []
     for c in categories:

@@ -28,7 +28,6 @@ import numpy as np
 from scipy.ndimage import minimum_filter
 
 from core.transforms import apply, make_T
-from perception.reconstruction.canonical import normalise
 from sim_fakes.shapes import CATEGORIES, make_shape, sample_surface
 
 DATA_VERSION = 1  # bump when the generator's output changes; recorded in checkpoints

@@ -3,6 +3,7 @@
 import csv
 import json
 
+import pytest
 import torch
 
 import bench.reconstruction as bench
@@ -16,13 +17,13 @@ def test_benchmark_smoke(tmp_path, capsys):
                        "--figures", str(tmp_path / "img")])
     assert code == 0
     report = json.loads(out.read_text())
-    for key in ("summary", "summary_touch_only"):
+    for key in ("summary", "summary_touch_only", "summary_one_view"):
         assert set(report[key]) == {"cup", "mug", "all"}
         assert set(report[key]["all"]) == {"cd_cm", "cd_std_cm", "cd_input_cm", "infer_ms"}
     row = report["rows"][0]
-    assert row["cd_cm"] == (row["acc_cm"] + row["comp_cm"]) / 2  # the stated CD definition
-    assert row["cd_input_cm"] == (row["input_acc_cm"] + row["input_comp_cm"]) / 2
-    assert len(report["rows"]) == 2 * 2  # 2 categories x 2 modes x 1 instance
+    assert row["cd_cm"] == pytest.approx((row["acc_cm"] + row["comp_cm"]) / 2)  # the stated CD definition
+    assert row["cd_input_cm"] == pytest.approx((row["input_acc_cm"] + row["input_comp_cm"]) / 2)
+    assert len(report["rows"]) == 2 * 3  # 2 categories x 3 modes x 1 instance
     assert {"met", "value"} == set(report["targets"]["visuo_tactile_cd_below_1.0cm"])
     assert (tmp_path / "img" / "reconstruction_mug.png").stat().st_size > 5000
     assert '"summary"' in capsys.readouterr().out

@@ -48,7 +48,7 @@ def test_chamfer_is_the_mean_of_both_directions_of_plain_distances():
     d = torch.cdist(a, b)
     expected = 0.5 * (d.min(2).values.mean(1) + d.min(1).values.mean(1))
     assert torch.allclose(chamfer(a, b), expected, atol=1e-4)
-    ab, ba = directional(a, b)
+    ab, _ = directional(a, b)
     assert torch.allclose(ab, d.min(2).values.mean(1), atol=1e-4)
     assert chamfer(a, a).max() < 1e-3  # only the sqrt's epsilon remains
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from core.errors import PerceptionError
 from perception.reconstruction import checkpoint as checkpoints
-from perception.reconstruction.canonical import normalise
+from perception.reconstruction.canonical import check_points, normalise
 
 MIN_INPUT_POINTS = 16  # fewer than a couple of touches carries no shape
 
@@ -65,8 +65,8 @@ def reconstruct(points_world, category: str, T_world_guess=None, *, checkpoint=N
         raise PerceptionError(f"category={category!r} is not in the checkpoint's categories "
                               f"{list(cfg.categories)}; pick one of them or train it with "
                               f"`cell train reconstruction --category {category}`")
-    pts = np.asarray(points_world, dtype=np.float64) if not isinstance(points_world, np.ndarray) else points_world
-    if pts.ndim == 2 and len(pts) < MIN_INPUT_POINTS:
+    pts = check_points(points_world, "points_world")
+    if len(pts) < MIN_INPUT_POINTS:
         raise PerceptionError(f"points_world has {len(pts)} points; reconstruction needs at least "
                               f"{MIN_INPUT_POINTS} (explore longer: more views or touches)")
     local, norm = normalise(pts, T_world_guess)

@@ -71,7 +71,8 @@ def check_points(points, name: str, min_points: int = 3) -> np.ndarray:
     try:
         pts = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError):
-        raise PerceptionError(f"{name} must be an (N,3) array of numbers; got {type(points).__name__}") from None
+        raise PerceptionError(f"{name} must be an (N,3) array of numbers; "
+                              f"got {type(points).__name__}") from None
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise PerceptionError(f"{name} has shape {pts.shape}; expected (N,3) points in metres")
     if len(pts) < min_points:

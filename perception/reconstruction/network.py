@@ -18,6 +18,7 @@ Why: a pure FC head to 2048 points would need ~6 M weights in its last layer
 """
 
 from dataclasses import asdict, dataclass
+from itertools import pairwise
 
 import torch
 from torch import nn
@@ -73,7 +74,7 @@ class Encoder(nn.Module):
         super().__init__()
         widths = (3, 64, 64, 128)
         layers = []
-        for c_in, c_out in zip(widths[:-1], widths[1:]):
+        for c_in, c_out in pairwise(widths):
             layers += [nn.Conv1d(c_in, c_out, 1), nn.BatchNorm1d(c_out), nn.ReLU()]
         self.local = nn.Sequential(*layers)
         self.widen = nn.Sequential(nn.Conv1d(128, 1024, 1), nn.BatchNorm1d(1024))
