@@ -13,10 +13,13 @@ from sim_fakes import reconstruction_data as rd
 
 TINY = NetConfig(categories=("cup",), input_points=32, coarse_points=16, fold=4, fold_hidden=16)
 # Stated bounds for the shipped checkpoint on one held-out instance per category
-# (split "test", never trained on): about twice the benchmark's targets, because
-# one instance is noisier than a benchmark mean; the reconstruction must also beat
-# the raw input by a clear margin.
-BOUND_CM = {"visuo_tactile": 2.0, "touch_only": 3.0}
+# (split "test", never trained on): the targets, CD < 1.0 cm with views and
+# touches and < 1.5 cm from touches only (the benchmark's per-category means are
+# 0.22-0.66 cm). The reconstruction must beat the raw input's CD, by 30 % from
+# touches only; with 3 views the input is already fairly complete (README: 34 % on
+# the benchmark mean, below 40 % for some categories), so there only "better than it".
+BOUND_CM = {"visuo_tactile": 1.0, "touch_only": 1.5}
+VS_INPUT = {"visuo_tactile": 1.0, "touch_only": 0.7}
 
 
 @pytest.fixture(autouse=True)
@@ -94,6 +97,6 @@ def test_shipped_checkpoint_reconstructs_a_held_out_instance(category):
         cd = np.mean(chamfer_directions(rec.points_world, truth_world)) * 100
         cd_input = np.mean(chamfer_directions(obs.input_world, truth_world)) * 100
         assert cd < BOUND_CM[mode], (mode, cd)
-        assert cd < 0.8 * cd_input, (mode, cd, cd_input)
+        assert cd < VS_INPUT[mode] * cd_input, (mode, cd, cd_input)
         again = reconstruct(obs.input_world, category)
         np.testing.assert_array_equal(again.points, rec.points)  # deterministic
