@@ -39,4 +39,4 @@ def test_training_command_writes_checkpoint_log_and_plot(tmp_path):
     net, meta = checkpoint.load(run.checkpoint)
     assert net.cfg.categories == ("cup",)
     assert meta["seed"] == 3 and meta["data_version"] >= 1 and meta["epochs_done"] == 2
-    assert meta["val_cd_cm"] == float(rows[-1]["val_cd_cm"]) or abs(meta["val_cd_cm"] - float(rows[-1]["val_cd_cm"])) < 1e-3
+    assert meta["val_cd_cm"] == pytest.approx(float(rows[-1]["val_cd_cm"]), abs=1e-3)
