@@ -57,12 +57,19 @@ class Table(Section):
     thickness: PositiveFloat = 0.04
 
 
+class Obstacle(Box):
+    """A static obstacle (fixture, sensor stand, wall) as a world-frame box (m) that no arm link may touch."""
+
+    name: str
+
+
 class CellGeometry(Section):
-    """Where the robots stand in the world (table) frame."""
+    """Where the robots stand in the world (table) frame, and the static obstacles around them."""
 
     table: Table = Table()
     T_world_ur5_base: Pose
     T_world_panda_base: Pose
+    obstacles: list[Obstacle] = []
 
 
 class JointLimits(Section):
@@ -116,6 +123,8 @@ class UR5Config(Section):
     # Joint deceleration of stops (rad/s^2) and the ramp of guarded moves along their line (m/s^2).
     stop_deceleration_rad_s2: PositiveFloat = 4.0
     guarded_acceleration_m_s2: PositiveFloat = 0.5
+    # The longest guarded move (m) the safety envelope accepts (controller/safety.py, docs/safety.md).
+    max_guarded_travel_m: PositiveFloat = 0.15
 
 
 class PandaConfig(Section):
@@ -145,6 +154,12 @@ class PandaConfig(Section):
     tls_root_ca: str = ""
     tls_certificate: str = ""
     tls_private_key: str = ""
+    # The bridge's access control (docs/safety.md): only a session whose TLS client certificate
+    # has this common name may command the bridge; required whenever it listens beyond loopback.
+    supervisor_cert_cn: str = "supervisor"
+    # The camera body as a box (m) along the camera frame's x, y, z, behind its optical origin (-z),
+    # checked against the table and obstacles by the safety envelope (Azure Kinect: 103x39x126 mm).
+    camera_body_size_m: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)] = [0.103, 0.039, 0.126]
 
 
 class FingerGeometry(Section):
@@ -173,6 +188,9 @@ class GripperConfig(Section):
     activation_timeout_s: PositiveFloat = 5.0
     finger: FingerGeometry = FingerGeometry()
     finger_root_z_m: PositiveFloat = 0.17
+    # The gripper body from its origin up to the finger roots, as a box (m, gripper x and y),
+    # checked against the table and obstacles by the safety envelope (2F-140: about 69 x 149 mm).
+    body_size_xy_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)] = [0.069, 0.149]
     # Added for the Modbus driver: how long one request may wait for its reply (s),
     # and the status poll period while waiting for a move or activation (s).
     modbus_timeout_s: PositiveFloat = 0.1

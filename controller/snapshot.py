@@ -13,10 +13,9 @@ import numpy as np
 
 from config.hand_geometry import T_gripper_finger, finger_box
 from config.loader import load_config, shipped_path
-from controller import snapshot_files
+from controller import assembly, snapshot_files
 from controller.safety import SafeArm
-from controller.safety_limits import panda_safety_limits, ur5_safety_limits
-from controller.touch import guarded_touch
+from controller.touch import guarded_touch, stale_after_s
 from core.errors import CellError, SceneError
 from core.transforms import apply, invert, look_at, make_T
 from drivers.camera import open_camera
@@ -165,6 +164,7 @@ def make_touch(cell: SimCell, ur5: SafeArm) -> tuple[list[Contacts], dict]:
         ur5, cell.tactile, T_base_world @ T_start @ to_tool0, T_base_world[:3, :3] @ direction,
         max_travel_m=max_travel, speed_m_s=TOUCH_SPEED_M_S,
         tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
+        max_sample_age_s=stale_after_s(cfg.tactile),
     )
     # Contacts from what the real cell knows too: the flange pose, the mount and the jaw opening.
     T_world_tool0 = cell.T_world_ur5_base @ ur5.tool_pose().T_base_tool
@@ -202,8 +202,7 @@ def _replayed_view(cell: SimCell, camera) -> tuple:
 
 def capture_snapshot(cell: SimCell, replay_camera=None) -> Snapshot:
     """One view (simulated, or replayed from a recording) and one touch."""
-    ur5 = SafeArm(cell.ur5, ur5_safety_limits(cell.config), cell.ur5.model)
-    panda = SafeArm(cell.panda, panda_safety_limits(cell.config), cell.panda.model)
+    ur5, panda = assembly.sim_arms(cell)
     if replay_camera is None:
         T_world_camera = take_view(cell, panda)
         frame, intr = cell.camera.capture(), cell.camera.intrinsics()

@@ -1,19 +1,24 @@
-"""A guarded touch through the Arm interface: advance the tool along a straight
-line in servo steps until a tactile sensor reports contact, press a little
-further for a contact patch, then retract.
+"""A guarded touch through the envelope: advance the tool along a straight line until a
+tactile sensor reports contact, press a little further for a contact patch, stop.
 
-The step per servo period is ``speed * dt``; contact is judged on every period,
-so the arm stops within one period of the first sample at or above tau_f.
+It runs as ``SafeArm.guarded_move``: the whole line is checked up front (workspace, body,
+travel, speed, force cap), the taxel forces are checked against the cap every cycle, and
+a tactile stream that goes stale (its newest frame older than ``max_sample_age_s`` by the
+arm's own clock) stops the arm in that cycle, before another setpoint leaves, instead of
+leaving it to the controller's watchdog.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.errors import SafetyStop
-from core.transforms import make_T
 from controller.safety import SafeArm
+from core.errors import DeviceTimeout, SafetyStop
 from drivers.interfaces import TactileSensor
+
+# A tactile stream is stale when its newest frame is older than this many of its periods.
+STALE_PERIODS = 3
+AT_START_M = 1e-3  # the arm must stand this close to the touch's start pose
 
 
 @dataclass
@@ -27,39 +32,58 @@ class TouchResult:
     steps: int = 0
 
 
+class TactilePredicate:
+    """Per cycle: the newest frame of every sensor (fresh, or DeviceTimeout), contact and press depth."""
+
+    def __init__(self, arm: SafeArm, sensors: list[TactileSensor], T_start: np.ndarray, direction: np.ndarray,
+                 *, tau_f: float, press_m: float, max_sample_age_s: float):
+        self.arm, self.sensors, self.tau_f, self.press_m = arm, sensors, tau_f, press_m
+        self.start, self.direction, self.max_age_ns = T_start[:3, 3], direction, int(max_sample_age_s * 1e9)
+        self.frames: dict = {}
+        self.contact_at: float | None = None
+
+    def __call__(self, state) -> bool:
+        frames = {}
+        for s in self.sensors:
+            f = s.latest(max_age_s=self.max_age_ns / 1e9)
+            age_ns = state.t_ns - f.t_ns  # the arm's clock: monotonic, or the simulated clock
+            if age_ns > self.max_age_ns:
+                raise DeviceTimeout(f"{s.name}: tactile stream stale during a guarded touch (newest frame "
+                                    f"{age_ns / 1e6:.1f} ms old, limit {self.max_age_ns / 1e6:.1f} ms); arm stopped")
+            frames[s.name] = f
+        self.frames = frames
+        travel = float(np.dot(self.arm.model.fk(state.q)[:3, 3] - self.start, self.direction))
+        if self.contact_at is None and any(float(f.normalised.max()) >= self.tau_f for f in frames.values()):
+            self.contact_at = travel
+        return self.contact_at is not None and travel >= self.contact_at + self.press_m
+
+    def force_n(self) -> float:
+        return max((float(np.linalg.norm(f.forces, axis=1).max()) for f in self.frames.values()), default=0.0)
+
+
 def guarded_touch(arm: SafeArm, sensors: list[TactileSensor], T_base_tool_start: np.ndarray, direction_base: np.ndarray,
                   *, max_travel_m: float, speed_m_s: float, tau_f: float, max_force_n: float,
-                  press_m: float = 0.001) -> TouchResult:
-    """Move from ``T_base_tool_start`` along ``direction_base`` (unit, arm base frame) until contact.
+                  max_sample_age_s: float, press_m: float = 0.001, pace=None) -> TouchResult:
+    """Move from ``T_base_tool_start`` (where the arm stands) along ``direction_base`` (arm base frame).
 
-    The arm's safety limits refuse the touch up front when ``speed_m_s`` or the
-    force cap ``max_force_n`` exceed them, and stop it when a taxel force does.
+    ``max_sample_age_s``: a frame older than this stops the touch (``stale_after_s`` gives the usual value).
     """
-    arm.check_touch(speed_m_s=speed_m_s, max_force_n=max_force_n)
+    T_now = arm.tool_pose().T_base_tool
+    off = float(np.linalg.norm(T_now[:3, 3] - np.asarray(T_base_tool_start)[:3, 3]))
+    if off > AT_START_M:
+        raise SafetyStop(f"{arm.name}: a guarded touch starts where the arm stands, but it is {off * 1e3:.1f} mm "
+                         "from the touch's start pose; move there first")
     direction = np.asarray(direction_base, float)
-    direction /= np.linalg.norm(direction)
-    step = speed_m_s * arm.limits.servo_dt_s
-    q = arm.joint_state().q
-    travel, contact_at, steps = 0.0, None, 0
-    frames = {}
-    while travel < max_travel_m:
-        travel += step
-        steps += 1
-        target = make_T(T_base_tool_start[:3, :3], T_base_tool_start[:3, 3] + direction * travel)
-        solution = arm.model.ik(target, q_seed=q, n_seeds=1)
-        if not solution.success:
-            arm.stop()
-            raise SafetyStop(f"{arm.name}: the touch line leaves the reachable workspace after {travel * 1000:.1f} mm")
-        arm.servo_joints(solution.q)
-        q = solution.q
-        frames = {s.name: s.latest() for s in sensors}
-        arm.check_contact_force(max(float(np.linalg.norm(f.forces, axis=1).max()) for f in frames.values()))
-        touching = any(float(f.normalised.max()) >= tau_f for f in frames.values())
-        if touching and contact_at is None:
-            contact_at = travel
-        if contact_at is not None and travel >= contact_at + press_m:
-            break
-    arm.stop()
-    if contact_at is None:
-        return TouchResult(False, travel, None, frames, steps)
-    return TouchResult(True, travel, arm.tool_pose().T_base_tool, frames, steps)
+    direction = direction / np.linalg.norm(direction)
+    predicate = TactilePredicate(arm, sensors, T_now, direction, tau_f=tau_f, press_m=press_m,
+                                 max_sample_age_s=max_sample_age_s)
+    result = arm.guarded_move(direction, predicate, speed_m_s=speed_m_s, max_travel_m=max_travel_m,
+                              max_force_n=max_force_n, contact_force=predicate.force_n, pace=pace)
+    if predicate.contact_at is None:
+        return TouchResult(False, result.travel_m, None, predicate.frames, result.cycles)
+    return TouchResult(True, result.travel_m, arm.tool_pose().T_base_tool, predicate.frames, result.cycles)
+
+
+def stale_after_s(sensor_configs) -> float:
+    """``STALE_PERIODS`` periods of the slowest of the configured tactile sensors (s)."""
+    return STALE_PERIODS * max(1.0 / s.rate_hz for s in sensor_configs)

@@ -43,3 +43,14 @@ class SceneError(CellError):
 
 class PlanningError(CellError):
     """No safe motion could be planned (IK failed, path blocked, bad planner input)."""
+
+
+class LimitViolation(SafetyStop):
+    """A command refused (or a motion stopped) by a safety limit: ``quantity`` names what was
+    measured (e.g. ``fingertips.z_m``, ``dq[2]``, ``collision``), ``value`` what it was, ``limit``
+    the bound it broke. Lives here, below controller and drivers, because both the supervisor's
+    envelope and the Panda bridge's own envelope raise it."""
+
+    def __init__(self, message: str, *, quantity: str, value, limit):
+        super().__init__(message)
+        self.quantity, self.value, self.limit = quantity, value, limit

@@ -11,6 +11,8 @@ _EXPORTS = {
     "plan_line": "guarded",
     "LinkLost": "link",
     "UR5RTDEArm": "rtde",
+    "GuardedMoveResult": "guarded",
+    "ServoStep": "stream",
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

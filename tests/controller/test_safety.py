@@ -58,7 +58,7 @@ def safe(request, sim_config):
     else:
         model, limits, home = load_ur5(), ur5_safety_limits(sim_config), UR5_HOME
     inner = RecordingArm(request.param, model, home)
-    arm = SafeArm(inner, limits, model)
+    arm = SafeArm(inner, limits)
     arm.connect()
     return arm, inner
 
@@ -153,7 +153,7 @@ def test_an_unreachable_pose_is_refused(safe):
 def test_touch_requests_beyond_the_force_or_speed_cap_are_refused(sim_config):
     model = load_ur5()
     inner = RecordingArm("ur5", model, UR5_HOME)
-    arm = SafeArm(inner, ur5_safety_limits(sim_config), model)
+    arm = SafeArm(inner, ur5_safety_limits(sim_config))
     cap, vmax = sim_config.ur5.max_contact_force_n, sim_config.ur5.max_tcp_speed_m_s
     arm.check_touch(speed_m_s=0.05, max_force_n=cap)  # within limits: no error
     refused(inner, lambda: arm.check_touch(speed_m_s=0.05, max_force_n=cap + 5), quantity="contact_force_n",
@@ -167,7 +167,7 @@ def test_touch_requests_beyond_the_force_or_speed_cap_are_refused(sim_config):
 def test_a_measured_contact_force_over_the_cap_stops_the_arm(sim_config):
     model = load_ur5()
     inner = RecordingArm("ur5", model, UR5_HOME)
-    arm = SafeArm(inner, ur5_safety_limits(sim_config), model)
+    arm = SafeArm(inner, ur5_safety_limits(sim_config))
     with pytest.raises(LimitViolation, match=r"17.50 N is over the limit 15.0 N") as info:
         arm.check_contact_force(17.5)
     assert info.value.value == 17.5 and info.value.limit == 15.0
@@ -177,6 +177,6 @@ def test_a_measured_contact_force_over_the_cap_stops_the_arm(sim_config):
 def test_the_viewer_may_not_touch(sim_config):
     model = load_panda()
     inner = RecordingArm("panda", model, PANDA_HOME)
-    arm = SafeArm(inner, panda_safety_limits(sim_config), model)
+    arm = SafeArm(inner, panda_safety_limits(sim_config))
     refused(inner, lambda: arm.check_touch(speed_m_s=0.01, max_force_n=1.0), quantity="contact_force_n",
             value_text="may not touch", limit_text="no contact force limit")

@@ -1,0 +1,155 @@
+"""The envelope's continuous motions: checked servo streams and guarded moves.
+
+``SafeServoStream`` wraps an arm's own servo stream (the UR5's servoJ stream): every
+setpoint is checked (joints, per-step speed against the previous setpoint, tool points
+in the box, the body against floor, obstacles and itself) before it is sent; the first
+violating setpoint is not sent, the stream is stopped straight at the controller
+(``stop()``: servoStop on the UR5) and ``LimitViolation`` is raised. The check's cost is
+kept per stream (``check_cost``) for the loop benchmark.
+
+``guarded_move`` checks the whole straight line up front (every 1 mm waypoint: tool points
+in the box, body clear), the speed, the travel and the force cap; while it runs, a
+predicate that raises (a tactile stream gone stale) or a measured force over the cap stops
+the arm in the same cycle, before the next setpoint. It runs on the arm's own guarded move
+(the UR5 driver's, which follows the same planned line) or, for arms without one, as a
+checked servo stream along the line (``pace(step)`` sets the rate; none for simulated arms).
+"""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.errors import LimitViolation, PlanningError
+from drivers.interfaces import JointState
+from drivers.ur5 import GuardedMoveResult, ServoStep, plan_line
+
+GUARDED_STEP_M = 0.001  # waypoint spacing of a guarded line (the UR5 driver plans the same)
+
+
+@dataclass
+class CheckCost:
+    """What the setpoint checks cost: count, total and worst (ms)."""
+
+    checks: int = 0
+    total_ms: float = 0.0
+    max_ms: float = 0.0
+
+    def add(self, ns: int) -> None:
+        ms = ns / 1e6
+        self.checks += 1
+        self.total_ms += ms
+        self.max_ms = max(self.max_ms, ms)
+
+    @property
+    def mean_ms(self) -> float:
+        return self.total_ms / self.checks if self.checks else 0.0
+
+
+class SafeServoStream:
+    """An arm's servo stream behind the envelope; everything but ``send``/``step`` is the stream's own."""
+
+    def __init__(self, arm, stream):
+        self._arm, self._stream = arm, stream
+        self.check_cost = CheckCost()
+        self.cost_samples_ns: list[int] = []
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+    def send(self, q) -> None:
+        """Check one setpoint (rad) against the last one sent, then send it; else stop and raise."""
+        t0 = time.perf_counter_ns()
+        try:
+            q = self._arm.envelope.check_setpoint(self._stream.q_cmd, q, self._stream.dt)
+        except LimitViolation:
+            self._arm.stop()  # straight to the controller: the stream ends here
+            raise
+        finally:
+            dt = time.perf_counter_ns() - t0
+            self.check_cost.add(dt)
+            self.cost_samples_ns.append(dt)
+        self._stream.send(q)
+
+    def step(self) -> ServoStep:
+        """Read, plan one cycle, check and send it."""
+        state = self._stream.read()
+        q, _, _, finished = self._stream.planner.step()
+        self.send(q)
+        return ServoStep(state, self._stream.q_cmd, finished)
+
+
+def checked_line(arm, q0, direction_base, max_travel_m: float) -> np.ndarray:
+    """The guarded line's waypoints, every one inside the envelope, or LimitViolation at the first out."""
+    try:
+        path = plan_line(arm.model, q0, direction_base, max_travel_m, GUARDED_STEP_M)
+    except PlanningError as exc:
+        raise LimitViolation(f"{arm.name}: guarded move refused: {exc}", quantity="guarded_line",
+                             value=max_travel_m, limit="reachable line") from exc
+    for k, q in enumerate(path[1:], 1):
+        arm.envelope.check_configuration(q, f"guarded move at {min(k * GUARDED_STEP_M, max_travel_m) * 1e3:.0f} mm "
+                                            f"of {max_travel_m * 1e3:.0f} mm")
+    return path
+
+
+def guarded_move(arm, direction_base, predicate, *, speed_m_s: float, max_travel_m: float,
+                 max_force_n: float | None = None, contact_force=None, pace=None) -> GuardedMoveResult:
+    """See the module docstring. ``contact_force()`` (N), when given, is read every cycle after the
+    predicate and checked against ``max_force_n`` (default: the arm's cap)."""
+    cap = arm.limits.max_contact_force_n if max_force_n is None else max_force_n
+    arm.check_touch(speed_m_s=speed_m_s, max_force_n=cap if cap is not None else 0.0, max_travel_m=max_travel_m)
+    q0 = arm.arm.joint_state().q
+    path = checked_line(arm, q0, direction_base, max_travel_m)
+
+    def guard(state):
+        try:
+            hit = predicate(state)
+            if contact_force is not None:
+                arm.check_contact_force(float(contact_force()), cap)
+            return hit
+        except BaseException:
+            arm.stop()  # before the next setpoint: straight to the controller
+            raise
+
+    inner = getattr(arm.arm, "guarded_move", None)
+    if inner is not None:
+        return inner(direction_base, guard, speed_m_s=speed_m_s, max_travel_m=max_travel_m, pace=pace)
+    return _servo_line(arm, path, guard, speed_m_s, max_travel_m, pace)
+
+
+def _servo_line(arm, path: np.ndarray, guard, speed_m_s: float, max_travel_m: float, pace) -> GuardedMoveResult:
+    """Step the checked line at ``speed_m_s`` with ``arm.servo_joints`` until ``guard`` fires."""
+    step_m = speed_m_s * arm.limits.servo_dt_s
+    result = GuardedMoveResult(False, "max_travel", 0.0, 0)
+
+    def q_at(s: float) -> np.ndarray:
+        x = min(max(s / GUARDED_STEP_M, 0.0), len(path) - 1.0)
+        k = min(int(x), len(path) - 2)
+        return path[k] + (x - k) * (path[k + 1] - path[k])
+
+    def step() -> bool:
+        result.cycles += 1
+        state: JointState = arm.arm.joint_state()
+        hit = guard(state)
+        if hit:
+            q = np.array(getattr(hit, "q", state.q), float)
+            result.contacted, result.reason = True, "contact"
+            result.contact_cycle = result.stop_cycle = result.cycles
+            result.t_ns_stop, result.t_ns_at_contact = state.t_ns, getattr(hit, "t_ns", state.t_ns)
+            result.q_at_contact, result.T_base_tool_at_contact = q, arm.model.fk(q)
+            return False
+        if result.travel_m >= max_travel_m - 1e-12:
+            return False
+        result.travel_m = min(result.travel_m + step_m, max_travel_m)
+        arm.servo_joints(q_at(result.travel_m))
+        return True
+
+    try:
+        if pace is None:
+            while step():
+                pass
+        else:
+            pace(step)
+    finally:
+        arm.stop()
+    return result

@@ -1,0 +1,182 @@
+"""The safety envelope of one arm as pure checks: joints, tool points in the workspace box,
+the arm's body against the floor and the static obstacles, self-collision, and speeds.
+
+Every check raises ``LimitViolation`` naming the quantity, its value and its limit, or
+returns quietly. The supervisor's ``SafeArm`` and the Panda bridge both call these, so
+that the two lines of defence cannot drift apart. Limits come from
+``config/safety_limits.py``; the body is the shipped URDF's collision shapes plus the
+limits' tool boxes (gripper, fingers, camera), checked with ``planning/collision.py``.
+
+Frames: joints in rad; ``T_base_tool`` in the arm's base frame; the workspace box and
+tool-point positions in ``world`` (m).
+"""
+
+import math
+
+import numpy as np
+
+from config.safety_limits import SafetyLimits
+from core.errors import LimitViolation
+from core.transforms import invert, make_T, matrix_to_quat, quat_to_matrix, rotation_angle
+from planning.collision import Box
+from planning.kinematics import RobotModel, load_panda, load_ur5
+
+_SLACK = 1e-9
+# Path sampling: at least this fine in joint space (rad) and along a line (m, rad of turn),
+# so that a tool point 1 m from the axis moves at most ~2 cm between samples.
+JOINT_SAMPLE_RAD, LINE_SAMPLE_M, TURN_SAMPLE_RAD = 0.02, 0.01, 0.02
+
+
+def envelope_model(limits: SafetyLimits) -> RobotModel:
+    """The arm's kinematic model with the limits' joint range and its tool boxes attached."""
+    load = {"ur5": load_ur5, "panda": load_panda}[limits.robot]
+    boxes = [Box(b.name, np.asarray(b.half_extents), b.T_frame_box) for b in limits.tool_boxes]
+    return load(q_min=limits.q_min, q_max=limits.q_max, dq_max=limits.dq_max, tool_boxes=boxes)
+
+
+class Envelope:
+    """The checks of one arm. ``model`` carries the tool boxes (``envelope_model``); one per thread."""
+
+    def __init__(self, limits: SafetyLimits, model: RobotModel | None = None):
+        self.limits, self.name = limits, limits.arm
+        self.model = model or envelope_model(limits)
+        if self.model.n_dof != len(limits.q_min):
+            raise ValueError(f"{limits.arm}: model has {self.model.n_dof} joints, limits {len(limits.q_min)}")
+        T_base_world = invert(limits.T_world_base)
+        self.obstacles = tuple(Box(b.name, np.asarray(b.half_extents), T_base_world @ b.T_frame_box)
+                               for b in limits.obstacles)
+        self._points = limits.tool_points_array
+        self._lo, self._hi = np.asarray(limits.workspace.min, float), np.asarray(limits.workspace.max, float)
+
+    # -- one configuration ---------------------------------------------------------------------
+    def check_joints(self, q, what: str) -> np.ndarray:
+        n = self.model.n_dof
+        q = np.asarray(q, dtype=float)
+        if q.shape != (n,) or not np.all(np.isfinite(q)):
+            raise LimitViolation(f"{self.name}: {what} must be {n} finite joint angles, got {q.tolist()}",
+                                 quantity="q", value=q.tolist(), limit=f"{n} finite values")
+        lo, hi = self.limits.q_min, self.limits.q_max
+        bad = np.flatnonzero((q < lo - _SLACK) | (q > hi + _SLACK))
+        if bad.size:
+            j = int(bad[0])
+            raise LimitViolation(f"{self.name}: {what}: {self.joint(j)} = {q[j]:.4f} rad is outside its limits "
+                                 f"[{lo[j]:.4f}, {hi[j]:.4f}] rad; command refused",
+                                 quantity=f"q[{j}]", value=float(q[j]), limit=(float(lo[j]), float(hi[j])))
+        return q
+
+    def points_at_pose(self, T_base_tool: np.ndarray) -> np.ndarray:
+        """World positions (m) of the tool points with the tool at ``T_base_tool``."""
+        T = self.limits.T_world_base @ T_base_tool
+        return self._points @ T[:3, :3].T + T[:3, 3]
+
+    def world_points(self, q) -> np.ndarray:
+        return self.points_at_pose(self.model.fk(q))
+
+    def check_points(self, points: np.ndarray, what: str) -> None:
+        """Every tool point inside the workspace box, else the first one out, by name and axis."""
+        outside = np.maximum(self._lo - points, points - self._hi)
+        if outside.max() <= 0.0:
+            return
+        i, axis = np.unravel_index(int(np.argmax(outside)), outside.shape)
+        name, p, box = self.limits.tool_points[i][0], points[i], self.limits.workspace
+        side, bound = ("min", self._lo[axis]) if p[axis] < self._lo[axis] else ("max", self._hi[axis])
+        raise LimitViolation(
+            f"{self.name}: {what} takes the {name} to world {np.round(p, 4).tolist()} m, outside the workspace: "
+            f"{'xyz'[axis]} = {p[axis]:.4f} m beyond {side} {bound:.4f} m (box min {list(box.min)}, max "
+            f"{list(box.max)}); command refused",
+            quantity=f"{name}.{'xyz'[axis]}_m", value=float(p[axis]), limit=float(bound))
+
+    def check_body(self, q, what: str) -> None:
+        """No link, tool box or camera body touches the floor, an obstacle or another link."""
+        if not self.model.in_collision(q, self.obstacles):
+            return
+        report = self.model.collision_report(q, self.obstacles)
+        raise LimitViolation(f"{self.name}: {what} at joints {np.round(q, 4).tolist()} puts the arm in {report}; "
+                             "command refused", quantity="collision", value=[list(p) for p in report.pairs],
+                             limit="no contact with the floor, the static obstacles or the arm itself")
+
+    def check_configuration(self, q, what: str) -> np.ndarray:
+        q = self.check_joints(q, what)
+        self.check_points(self.world_points(q), what)
+        self.check_body(q, what)
+        return q
+
+    # -- paths ---------------------------------------------------------------------------------
+    def joint_path(self, q0, q1) -> list[np.ndarray]:
+        """Samples of the joint-space straight line from ``q0`` to ``q1``, both ends included."""
+        q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+        n = max(self.limits.path_samples, math.ceil(float(np.max(np.abs(q1 - q0))) / JOINT_SAMPLE_RAD))
+        return [q0 + s * (q1 - q0) for s in np.linspace(0.0, 1.0, n + 1)]
+
+    def check_joint_path(self, path, what: str) -> None:
+        """Every configuration after the first (where the arm already is)."""
+        for q in path[1:]:
+            self.check_configuration(q, what)
+
+    def check_line(self, q0, T1: np.ndarray, what: str) -> list[np.ndarray]:
+        """A linear move from joints ``q0`` to tool pose ``T1``: position interpolated, orientation
+        slerped. Tool points are checked at every sample first (no IK needed: they are rigid with the
+        tool), then the body along joints that follow the line by IK; those joints are returned."""
+        poses = self.line_poses(self.model.fk(q0), T1)
+        for k, T in enumerate(poses[1:], 1):
+            self.check_points(self.points_at_pose(T), f"{what} (sample {k} of {len(poses) - 1} on the line)")
+        path, q = [np.asarray(q0, float)], np.asarray(q0, float)
+        for k, T in enumerate(poses[1:], 1):
+            r = self.model.ik(T, q_seed=q, n_seeds=0)  # stay on the branch the arm is on
+            if not r.success:
+                raise LimitViolation(f"{self.name}: {what}: the line cannot be followed at sample {k} of "
+                                     f"{len(poses) - 1} (IK residual {r.pos_err_m * 1e3:.2f} mm); command refused",
+                                     quantity="line_reach_error_m", value=r.pos_err_m, limit=1e-4)
+            q = self.check_configuration(r.q, f"{what} (sample {k} on the line)")
+            path.append(q)
+        return path
+
+    def line_poses(self, T0: np.ndarray, T1: np.ndarray) -> list[np.ndarray]:
+        distance = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
+        turn = rotation_angle(T0[:3, :3].T @ T1[:3, :3])
+        n = max(self.limits.path_samples, math.ceil(distance / LINE_SAMPLE_M), math.ceil(turn / TURN_SAMPLE_RAD))
+        q0, q1 = matrix_to_quat(T0[:3, :3]), matrix_to_quat(T1[:3, :3])
+        return [make_T(quat_to_matrix(_slerp(q0, q1, s)), T0[:3, 3] + s * (T1[:3, 3] - T0[:3, 3]))
+                for s in np.linspace(0.0, 1.0, n + 1)]
+
+    # -- streamed steps ------------------------------------------------------------------------
+    def check_step(self, q_prev, q, dt_s: float, what: str) -> None:
+        """One setpoint after ``q_prev``, ``dt_s`` later: joint speeds and tool-point speeds."""
+        lim = self.limits
+        speed = np.abs(q - q_prev) / dt_s
+        bad = np.flatnonzero(speed > lim.dq_max + _SLACK)
+        if bad.size:
+            j = int(bad[0])
+            raise LimitViolation(f"{self.name}: {what} on {self.joint(j)} moves at {speed[j]:.4f} rad/s, over "
+                                 f"its speed limit {lim.dq_max[j]:.4f} rad/s; command refused",
+                                 quantity=f"dq[{j}]", value=float(speed[j]), limit=float(lim.dq_max[j]))
+        v = np.linalg.norm(self.world_points(q) - self.world_points(q_prev), axis=1) / dt_s
+        i = int(np.argmax(v))
+        if v[i] > lim.max_tcp_speed_m_s + _SLACK:
+            raise LimitViolation(f"{self.name}: {what} moves {lim.tool_points[i][0]} at {v[i]:.3f} m/s, over the "
+                                 f"tool speed limit {lim.max_tcp_speed_m_s:.3f} m/s; command refused",
+                                 quantity="tcp_speed_m_s", value=float(v[i]), limit=lim.max_tcp_speed_m_s)
+
+    def check_setpoint(self, q_prev, q, dt_s: float, what: str = "servo setpoint") -> np.ndarray:
+        """Everything a streamed setpoint must satisfy: joints, speeds, tool points, body."""
+        q = self.check_joints(q, what)
+        self.check_step(q_prev, q, dt_s, what)
+        self.check_points(self.world_points(q), what)
+        self.check_body(q, what)
+        return q
+
+    def joint(self, j: int) -> str:
+        names = self.model.joint_names
+        return names[j] if j < len(names) else f"joint {j}"
+
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    """Spherical interpolation of unit quaternions [w, x, y, z], the short way round."""
+    d = float(np.dot(q0, q1))
+    if d < 0.0:
+        q1, d = -q1, -d
+    if d > 0.9995:  # nearly equal: linear is exact enough and avoids dividing by ~0
+        q = q0 + s * (q1 - q0)
+        return q / np.linalg.norm(q)
+    theta = math.acos(min(d, 1.0))
+    return (math.sin((1 - s) * theta) * q0 + math.sin(s * theta) * q1) / math.sin(theta)
