@@ -12,6 +12,7 @@ go of it, or is abandoned (kept referenced, never joined) after ``release_timeou
 """
 
 import os
+import threading
 import time
 from dataclasses import dataclass
 
@@ -103,6 +104,9 @@ class Link:
         self.host = host
         self.liveness = Liveness(liveness_timeout_s)
         self.lost = ""  # why the link was declared lost; "" while usable
+        # ur_rtde's control interface is not thread-safe: calls are serialised, so that stop()
+        # from another thread reaches the controller between two calls of the control thread.
+        self._call_lock = threading.RLock()
         self.recv = self.ctrl = None
         self.io_thread_ids: list[int] = []
         probe_controller(host, connect_timeout_s)
@@ -144,7 +148,8 @@ class Link:
         if self.lost:
             raise LinkLost(self.lost)
         try:
-            return method(*args)
+            with self._call_lock:
+                return method(*args)
         except RuntimeError as e:
             if self.connected():
                 raise DeviceError(f"UR controller {self.host}: {method.__name__}() failed: {e}") from e

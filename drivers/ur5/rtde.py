@@ -10,7 +10,11 @@ the main thread gets hard deadlines around ur_rtde constructors (drivers/ur5/dea
 
 Moves are sent asynchronously and then polled here, so a move that does not arrive
 ends in a ``stopJ`` and ``DeviceTimeout`` after ``timeout_s`` instead of ur_rtde's
-300 s internal wait. Fault behaviour per case: docs/ur5.md.
+300 s internal wait. The RTDE watchdog is armed for blocking moves as for streams (the
+polls kick it), so a client that stalls mid-move stops the arm. ``stop()`` may come from
+any thread: it goes straight to the controller (servoStop for a stream, stopJ for a move;
+calls on the control interface are serialised by the link) and the interrupted move or
+stream ends with ``SafetyStop``. Fault behaviour per case: docs/ur5.md.
 """
 
 import time
@@ -52,6 +56,7 @@ class UR5RTDEArm(Arm):
         self.link: Link | None = None
         self.stream: ServoStream | None = None
         self.counters = {"reconnects": 0, "links_lost": 0, "script_uploads": 0, "recoveries": 0}
+        self._stops = 0  # stop() calls so far: a blocking move that sees it change was stopped
 
     # -- connection ----------------------------------------------------------------------------
     def _connect(self) -> None:
@@ -154,8 +159,10 @@ class UR5RTDEArm(Arm):
         lim = self.config.joint_limits
         v = min(speed_scale * min(lim.dq_max), UR_JOINT_SPEED_MAX)
         a = min(speed_scale * min(lim.ddq_max), UR_JOINT_ACCEL_MAX)
+        stops = self._stops
+        self._arm_watchdog()
         self._send_move(self.link.ctrl.moveJ, target.tolist(), v, a, True)
-        state = self._await(lambda s: np.max(np.abs(s.q - target)) < ARRIVED_RAD, timeout_s,
+        state = self._await(stops, lambda s: np.max(np.abs(s.q - target)) < ARRIVED_RAD, timeout_s,
                             f"moveJ to {np.round(target, 4).tolist()}")
         return JointState(state.t_ns, state.q, state.dq)
 
@@ -172,21 +179,32 @@ class UR5RTDEArm(Arm):
             return self.move_joints(solution.q, speed_scale=speed_scale, timeout_s=timeout_s)
         self._end_stream()
         v, a = speed_scale * self.config.max_tcp_speed_m_s, speed_scale * LINEAR_ACCEL_M_S2
+        stops = self._stops
+        self._arm_watchdog()
         self._send_move(self.link.ctrl.moveL, T_to_rotvec(T).tolist(), v, a, True)
 
         def arrived(s: URState) -> bool:
             Ts = self.model.fk(s.q)
             return (np.linalg.norm(Ts[:3, 3] - T[:3, 3]) < ARRIVED_M
                     and rotation_angle(Ts[:3, :3].T @ T[:3, :3]) < ARRIVED_RAD_ORIENT)
-        state = self._await(arrived, timeout_s, f"moveL to {np.round(T[:3, 3], 4).tolist()} m")
+        state = self._await(stops, arrived, timeout_s, f"moveL to {np.round(T[:3, 3], 4).tolist()} m")
         return JointState(state.t_ns, state.q, state.dq)
 
-    def _await(self, arrived, timeout_s: float, what: str) -> URState:
-        """Poll until ``arrived`` and at rest; on timeout stop the arm and raise DeviceTimeout."""
+    def _arm_watchdog(self) -> None:
+        """The controller stops the program when the polls (which kick it) stall."""
+        if not self.link.call(self.link.ctrl.setWatchdog, self.config.watchdog_min_frequency_hz):
+            self.link.explain_refusal("setWatchdog()")
+
+    def _await(self, stops: int, arrived, timeout_s: float, what: str) -> URState:
+        """Poll until ``arrived`` and at rest; on timeout stop the arm and raise DeviceTimeout;
+        when ``stop()`` was called since ``stops`` was read, raise SafetyStop."""
         deadline = time.monotonic() + timeout_s
         ctrl = self.link.ctrl
         while True:
             state = self.link.read()
+            if self._stops != stops:
+                raise SafetyStop(f"{self.name}: {what} was interrupted by stop(); the arm was stopped at "
+                                 f"{np.round(state.q, 4).tolist()}")
             self.link.check_motion_allowed(state)
             running = self.link.call(ctrl.getAsyncOperationProgressEx).isAsyncOperationRunning()
             if not running and arrived(state) and np.all(np.abs(state.dq) < AT_REST_RAD_S):
@@ -254,13 +272,17 @@ class UR5RTDEArm(Arm):
 
     # -- stopping and recovery --------------------------------------------------------------------
     def stop(self) -> None:
-        """Decelerate to rest; with a lost link there is nothing to send (the watchdog stops the arm)."""
+        """Decelerate to rest now, from any thread: servoStop for an active stream, else stopJ, straight
+        to the controller. With a lost link there is nothing to send (the watchdog stops the arm)."""
         self.require_connected()
-        if self.link is None or self.link.lost:
+        self._stops += 1
+        link, stream = self.link, self.stream
+        if link is None or link.lost:
             return
         try:
-            if self.stream is not None and self.stream.active:
-                self._end_stream()  # the setpoint freezes at the last command; servoj's lag runs out
+            if stream is not None and stream.active:
+                stream.active = False  # the control thread's next send() is refused
+                link.call(link.ctrl.servoStop, self.config.stop_deceleration_rad_s2)
             else:
                 self._stop_motion()
         except (LinkLost, ScriptStopped, SafetyStop):

@@ -66,6 +66,8 @@ class ServoStream:
 
     def send(self, q) -> None:
         """One servoJ to ``q`` (rad); refused when the step beats the velocity limits."""
+        if not self.active:  # stopped (stop() from any thread, a fault): nothing more goes out
+            raise SafetyStop("servo stream was stopped (stop() or a fault); start a new stream to move again")
         q = np.asarray(q, float)
         step = np.abs(q - self.q_cmd)
         allowed = self.limits.velocity * self.dt * STEP_SLACK
