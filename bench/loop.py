@@ -1,13 +1,16 @@
 """`cell bench loop --json FILE [--seconds S] [--hz 500]`: the UR5 control loop, measured.
 
 The real ur_rtde client streams servoJ to the fake controller process (its own
-loopback address), with Ruckig online and a tactile predicate in every cycle: back-to-back
+loopback address) through the safety envelope (the arm comes from the cell assembly and
+every setpoint passes ``SafeArm.servo_stream()``'s check: joints, step speed, tool points
+in the workspace box, the body against the table and itself), with Ruckig online and a
+tactile predicate in every cycle: back-to-back
 guarded touches of the XELA fingertip on the simulated table, the fingertip sampled by
 a tactile feed process at the sensor's rate. controller.rt's loop paces the cycles.
 
 Reported (JSON ``summary``): period-error p50/p99/p99.9/max and missed deadlines, whether
 SCHED_FIFO was on, the worst guarded stop (cycles from the contact sample's arrival to
-the cycle that sent the hold), and the Zenoh state round trip to the Panda bridge from
+the cycle that sent the hold), the envelope check's cost per cycle (p50/p99/max ms), and the Zenoh state round trip to the Panda bridge from
 ``bench/zenoh_rtt.py`` (null when that module is absent). ``--rt both`` runs without and
 then with real-time scheduling; ``summary`` is the last run, ``runs`` has each.
 """
@@ -28,9 +31,13 @@ from pathlib import Path  # noqa: E402
 
 SUMMARY_KEYS = ("cycles", "period_error_p50_ms", "period_error_p99_ms", "period_error_p999_ms",
                 "period_error_max_ms", "missed_deadlines", "rt_scheduling", "guarded_stop_cycles_max",
+                "envelope_check_p50_ms", "envelope_check_p99_ms", "envelope_check_max_ms",
                 "zenoh_rtt_p50_ms", "zenoh_rtt_p99_ms")
 START_CLEARANCE_M = 0.010  # the fingertip starts this far above the table
 TRAVEL_M = 0.030  # guarded travel per touch (contact after ~10 mm)
+# Ruckig's home/retract moves at this fraction of the joint limits: at full joint speed the
+# fingertips would move ~0.5 m/s, over the envelope's tool speed limit (0.25 m/s).
+RETRACT_SPEED_SCALE = 0.1
 RT_PRIORITY = 80  # the loop; ur_rtde's receive threads get one more (see UR5RTDEArm.io_thread_ids)
 
 
@@ -75,9 +82,10 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
     import numpy as np
 
     from bench._loop_episodes import TouchEpisodes
+    from controller import assembly
     from controller.rt import PeriodicLoop
     from controller.rt_setup import disable_realtime, enable_realtime, prioritise_threads
-    from drivers.ur5 import UR5RTDEArm, plan_line
+    from drivers.ur5 import plan_line
     from sim_fakes.tactile import CLEARANCE
     from sim_fakes.ur5 import FakeURProcess
 
@@ -86,17 +94,17 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
     cpu = _control_cpu(args.cpu, mode)
     if cpu is not None:  # one CPU: no migrations of the loop between a busy and an idle core
         os.sched_setaffinity(0, {cpu})
-    arm = UR5RTDEArm(cfg.ur5.model_copy(update={"host": args.host, "rtde_frequency_hz": args.hz}))
+    arm = assembly.ur5(cfg, host=args.host, rtde_frequency_hz=args.hz)  # SafeArm around the RTDE driver
     try:
         arm.connect()
-        io_threads = prioritise_threads(arm.io_thread_ids(), RT_PRIORITY + 1) if status and status.fifo else ""
+        io_threads = prioritise_threads(arm.arm.io_thread_ids(), RT_PRIORITY + 1) if status and status.fifo else ""
         _feed_ready(feed)
         T = arm.model.fk(arm.joint_state().q)
         T[2, 3] -= channel.buf[CLEARANCE] - START_CLEARANCE_M  # lower the tool: the fingertip just above
         arm.move_pose(T, speed_scale=0.8)
         q0 = arm.joint_state().q
         path = plan_line(arm.model, q0, [0.0, 0.0, -1.0], TRAVEL_M)
-        stream = arm.servo_stream()
+        stream = arm.servo_stream(speed_scale=RETRACT_SPEED_SCALE)
         episodes = TouchEpisodes(stream, arm.model, path, channel, speed_m_s=args.speed, travel_m=TRAVEL_M,
                                  accel_m_s2=cfg.ur5.guarded_acceleration_m_s2, tau_f=cfg.tactile[0].tau_f,
                                  period_s=1.0 / args.hz)
@@ -110,8 +118,12 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
             disable_realtime()
         os.sched_setaffinity(0, range(os.cpu_count()))
         fake.stop()
+    cost_ms = np.array(stream.cost_samples_ns, float) / 1e6
+    p50, p99 = np.percentile(cost_ms, [50, 99]) if cost_ms.size else (float("nan"),) * 2
     summary = dict(stats.summary(), rt_scheduling=bool(status and status.fifo),
-                   guarded_stop_cycles_max=episodes.stop_cycles_max())
+                   guarded_stop_cycles_max=episodes.stop_cycles_max(), envelope_check_p50_ms=round(float(p50), 4),
+                   envelope_check_p99_ms=round(float(p99), 4),
+                   envelope_check_max_ms=round(float(cost_ms.max()), 4) if cost_ms.size else None)
     contacts = [t for t in episodes.touches if t["contacted"]]
     return {"mode": mode, "summary": summary,
             "details": {"realtime": status.message if status else "default scheduler (SCHED_OTHER), memory not locked",
@@ -122,6 +134,8 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
                         "contact_z_spread_mm": round(1e3 * float(np.ptp([t["contact_z_m"] for t in contacts])), 3)
                         if contacts else None,
                         "sample_age_ms_max": max((t["sample_age_ms"] for t in contacts), default=None),
+                        "envelope_checks": int(cost_ms.size),
+                        "envelope_check_mean_ms": round(float(cost_ms.mean()), 4) if cost_ms.size else None,
                         "loadavg_before_after": [round(load_before[0], 2), round(load_after[0], 2)]}}
 
 

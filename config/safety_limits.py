@@ -17,9 +17,10 @@ import numpy as np
 from config.schema import Box, CellConfig
 from core.transforms import make_T
 
-# The floor slab is this thick and reaches this far beyond the table and the workspace (m):
-# a link anywhere over the cell's footprint is checked, also beyond the table's edge.
-FLOOR_THICKNESS_M, FLOOR_MARGIN_M = 0.05, 0.5
+# The floor slab, its top at the table top (world z = 0), is this thick and reaches this far beyond
+# the table and the workspace (m): a link anywhere within an arm's reach is checked, also beyond
+# the table's edge.
+FLOOR_THICKNESS_M, FLOOR_MARGIN_M = 0.05, 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,9 +78,8 @@ class SafetyLimits:
 
 
 def floor_and_obstacles(config: CellConfig, workspace: Box) -> tuple[BoxSpec, ...]:
-    """The floor slab (top at the table top, or at the workspace floor where that is lower: the
-    configured press-in allowance of a touch) and the configured static obstacles, world frame."""
-    top = min(0.0, workspace.min[2])
+    """The floor slab (top at the table top) and the configured static obstacles, world frame."""
+    top = 0.0
     table = config.geometry.table
     half_x = max(table.size_xy[0] / 2, *np.abs([workspace.min[0], workspace.max[0]])) + FLOOR_MARGIN_M
     half_y = max(table.size_xy[1] / 2, *np.abs([workspace.min[1], workspace.max[1]])) + FLOOR_MARGIN_M
@@ -92,25 +92,43 @@ def floor_and_obstacles(config: CellConfig, workspace: Box) -> tuple[BoxSpec, ..
     return tuple(boxes)
 
 
+def _press_allowance_m(workspace: Box) -> float:
+    """How far (m) the toucher's fingertips may press below the table top: the workspace floor's depth."""
+    return max(0.0, -workspace.min[2])
+
+
 def _ur5_tool_boxes(config: CellConfig) -> tuple[BoxSpec, ...]:
-    """The gripper body and the space both fingers sweep over the whole stroke, in tool0."""
+    """The gripper body and the space both fingers sweep over the whole stroke, in tool0. The finger
+    box stops the press allowance short of the tips: the last millimetres are the tip points' (a touch
+    may press that far into the table top, and no further)."""
     g = config.gripper
     T = config.ur5.T_tool0_gripper.matrix()
     bx, by = g.body_size_xy_m
     body = BoxSpec("gripper body", (bx / 2, by / 2, g.finger_root_z_m / 2),
                    T @ make_T(None, [0.0, 0.0, g.finger_root_z_m / 2]))
     span_y = g.stroke_m / 2 + g.finger.thickness
-    fingers = BoxSpec("fingers", (g.finger.width / 2, span_y, g.finger.length / 2),
-                      T @ make_T(None, [0.0, 0.0, g.finger_root_z_m + g.finger.length / 2]))
+    length = g.finger.length - _press_allowance_m(config.ur5.workspace)
+    fingers = BoxSpec("fingers", (g.finger.width / 2, span_y, length / 2),
+                      T @ make_T(None, [0.0, 0.0, g.finger_root_z_m + length / 2]))
     return body, fingers
+
+
+def _ur5_tool_points(config: CellConfig) -> tuple[tuple[str, tuple[float, float, float]], ...]:
+    """tool0, the gripper origin, the fingertips' centre and the four corners the tips reach over the stroke."""
+    g = config.gripper
+    T = config.ur5.T_tool0_gripper.matrix()
+    z_tip = g.finger_root_z_m + g.finger.length
+    x, y = g.finger.width / 2, g.stroke_m / 2 + g.finger.thickness
+    local = [("tool0", None), ("gripper", (0.0, 0.0, 0.0)), ("fingertips", (0.0, 0.0, z_tip))]
+    local += [(f"fingertip corner {i}", (sx * x, sy * y, z_tip))
+              for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1)))]
+    return tuple((name, (0.0, 0.0, 0.0) if p is None else tuple((T @ np.array([*p, 1.0]))[:3])) for name, p in local)
 
 
 def ur5_safety_limits(config: CellConfig) -> SafetyLimits:
     """The toucher: tool0, the gripper origin and its fingertips must stay in the workspace."""
-    ur5, gripper = config.ur5, config.gripper
-    T_tool0_gripper = ur5.T_tool0_gripper.matrix()
-    tip = T_tool0_gripper @ np.array([0.0, 0.0, gripper.finger_root_z_m + gripper.finger.length, 1.0])
-    points = (("tool0", (0.0, 0.0, 0.0)), ("gripper", tuple(T_tool0_gripper[:3, 3])), ("fingertips", tuple(tip[:3])))
+    ur5 = config.ur5
+    points = _ur5_tool_points(config)
     lim = ur5.joint_limits
     return SafetyLimits("ur5", "ur5", ur5.workspace, config.geometry.T_world_ur5_base.matrix(), points, lim.q_min,
                         lim.q_max, lim.dq_max, ur5.max_tcp_speed_m_s, 1.0 / ur5.rtde_frequency_hz,

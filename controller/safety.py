@@ -136,13 +136,15 @@ class SafeArm(Arm):
         self.arm.servo_joints(q)
         self._servo_prev = (q, now)
 
-    def servo_stream(self):
-        """The wrapped arm's servo stream with every setpoint checked (``SafeServoStream``)."""
+    def servo_stream(self, speed_scale: float = 1.0):
+        """The wrapped arm's servo stream (its planner's limits scaled by ``speed_scale``) with every
+        setpoint checked (``SafeServoStream``)."""
         from controller.safe_motion import SafeServoStream
 
+        self._check_speed_scale(speed_scale)
         if not hasattr(self.arm, "servo_stream"):
             raise TypeError(f"{self.name} has no servo stream of its own; stream with servo_joints()")
-        return SafeServoStream(self, self.arm.servo_stream())
+        return SafeServoStream(self, self.arm.servo_stream(speed_scale))
 
     def guarded_move(self, direction_base, predicate, *, speed_m_s: float, max_travel_m: float,
                      max_force_n: float | None = None, contact_force=None, pace=None):

@@ -217,13 +217,16 @@ class UR5RTDEArm(Arm):
             time.sleep(POLL_S)
 
     # -- streaming ------------------------------------------------------------------------------
-    def servo_stream(self) -> ServoStream:
-        """A started servoJ stream (Ruckig inside); the caller steps it once per cycle."""
+    def servo_stream(self, speed_scale: float = 1.0) -> ServoStream:
+        """A started servoJ stream (Ruckig inside, its velocity and acceleration limits scaled by
+        ``speed_scale`` in (0, 1]); the caller steps it once per cycle."""
+        self._check_scale(speed_scale)
         self._end_stream()
         c = self.config
+        limits = self.limits.scaled(speed_scale, speed_scale) if speed_scale != 1.0 else self.limits
         for attempt in (1, 2):  # once more when the script stopped just after the state was read
             start = self._ready()
-            stream = ServoStream(self.link, self.limits, dt=self.dt, lookahead_s=c.servo_lookahead_s,
+            stream = ServoStream(self.link, limits, dt=self.dt, lookahead_s=c.servo_lookahead_s,
                                  gain=c.servo_gain, watchdog_hz=c.watchdog_min_frequency_hz,
                                  stop_deceleration=c.stop_deceleration_rad_s2)
             try:
