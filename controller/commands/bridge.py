@@ -42,24 +42,29 @@ def cmd_bridge_panda(args) -> int:
         raise ConfigError(f"--rate {rate}: the state must be published at >= 100 Hz")
     if args.max_seconds is not None and args.max_seconds <= 0:
         raise ConfigError(f"--max-seconds {args.max_seconds}: give a positive duration")
+    options = _options(args, config, rate)
     backend, model = _backend(args, config)
+    bridge = PandaBridge(backend, model, options)  # refuses a forbidden listen address first
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     stop = threading.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, lambda *_: stop.set())
-    PandaBridge(backend, model, _options(args, panda, rate)).run(stop)
+    bridge.run(stop)
     return 0
 
 
-def _options(args, panda, rate: float):
-    from drivers.panda import BridgeOptions
+def _options(args, config, rate: float):
+    """The bridge's options; its own envelope holds the config's Panda limits (docs/safety.md)."""
+    from drivers.panda import BridgeEnvelope, BridgeOptions
     from drivers.zenoh_config import TlsFiles
 
+    panda = config.panda
     return BridgeOptions(endpoint=args.endpoint or panda.bridge_endpoint,
                          key_prefix=args.key_prefix or panda.key_prefix, state_rate_hz=rate,
                          max_tcp_speed_m_s=panda.max_tcp_speed_m_s, lease_s=panda.link_lease_s,
                          tls=TlsFiles(panda.tls_root_ca, panda.tls_certificate, panda.tls_private_key),
-                         max_seconds=args.max_seconds)
+                         max_seconds=args.max_seconds, supervisor_cn=panda.supervisor_cert_cn,
+                         envelope=BridgeEnvelope(config))
 
 
 def _backend(args, config):

@@ -5,6 +5,12 @@ queryables (each request runs in its own thread, so a stop is never queued behin
 move), follows servo setpoints, declares its liveliness token and watches the
 supervisors' tokens: when a supervisor session vanishes mid-motion the arm is braked
 to rest (dead-man). Keys and payloads: ``drivers/panda/keys.py``.
+
+Its own envelope (``bridge_limits.py``) checks every servo setpoint and motion command
+against the config's limits; a refused setpoint is answered on ``servo/refused``, a
+refused command with a ``safety`` error reply. Who may reach it (loopback by default;
+beyond loopback only mutual TLS with an ACL for the supervisor's certificate) is
+``bridge_security.py``'s, checked before anything starts.
 """
 
 import dataclasses
@@ -19,6 +25,8 @@ import zenoh
 from core.errors import DeviceError, PlanningError, SafetyStop
 from drivers.panda.backend import PandaBackend, Unsupported
 from drivers.panda.bridge_commands import CommandFailed, PandaCommands
+from drivers.panda.bridge_limits import BridgeEnvelope
+from drivers.panda.bridge_security import access_control, check_listen_policy
 from drivers.panda.keys import (CAPTURE_ENCODING, COMMAND_ENCODING, COMMANDS, STATE_ENCODING, command_key, key)
 from drivers.panda.messages import BadRequest, decode_servo, encode_state, error_reply, ok_reply, parse_request
 from drivers.panda.motion import Busy
@@ -39,6 +47,8 @@ class BridgeOptions:
     lease_s: float = 1.0
     tls: TlsFiles | None = None
     max_seconds: float | None = None
+    supervisor_cn: str = "supervisor"  # the only certificate name the ACL lets command the bridge
+    envelope: BridgeEnvelope | None = None  # None only for tests of the bare core
 
 
 class PandaBridge:
@@ -46,20 +56,27 @@ class PandaBridge:
 
     def __init__(self, backend: PandaBackend, model: RobotModel, options: BridgeOptions):
         self.backend, self.options = backend, options
-        self.commands = PandaCommands(backend, model, max_tcp_speed_m_s=options.max_tcp_speed_m_s)
+        # Refuse a forbidden listen address before anything starts (ConfigError says how to fix it).
+        self.acl = check_listen_policy(options.endpoint, options.tls, options.supervisor_cn)
+        self.envelope = options.envelope
+        self.commands = PandaCommands(backend, model, max_tcp_speed_m_s=options.max_tcp_speed_m_s,
+                                      envelope=options.envelope)
         self._seq = 0
         self._latest: bytes | None = None
         self._publisher: zenoh.Publisher | None = None
         self._publish_lock = threading.Lock()
         self._declared = []
         self.counters = {"published": 0, "servo": 0, "servo_refused": 0, "commands": 0, "dead_man_stops": 0}
+        self._refusals: zenoh.Publisher | None = None
 
     def run(self, stop: threading.Event) -> None:
         """Start the backend, serve, and shut down cleanly when ``stop`` is set."""
         self.backend.start()
         try:
-            session = zenoh.open(peer_config(listen=[self.options.endpoint], lease_s=self.options.lease_s,
-                                             tls=self.options.tls))
+            config = peer_config(listen=[self.options.endpoint], lease_s=self.options.lease_s, tls=self.options.tls)
+            if self.acl:
+                config.insert_json5("access_control", access_control(self.options.key_prefix, self.options.supervisor_cn))
+            session = zenoh.open(config)
         except zenoh.ZError as exc:
             self.backend.close()
             raise DeviceError(f"the Panda bridge cannot listen on {self.options.endpoint}: {exc}; is another "
@@ -78,6 +95,7 @@ class PandaBridge:
         self._publisher = s.declare_publisher(key(p, "state"), encoding=zenoh.Encoding(STATE_ENCODING),
                                               congestion_control=zenoh.CongestionControl.DROP,
                                               priority=zenoh.Priority.REAL_TIME, express=True)
+        self._refusals = s.declare_publisher(key(p, "servo/refused"), encoding=zenoh.Encoding(COMMAND_ENCODING))
         self._declared += [
             # Direct (not via a Python hand-off thread): the state reply is the round-trip benchmark.
             s.declare_queryable(key(p, "state"), zenoh.handlers.Callback(self._on_state_query, indirect=False)),
@@ -126,19 +144,32 @@ class PandaBridge:
 
     # -- servo and dead-man -------------------------------------------------------------
     def _on_servo(self, sample: zenoh.Sample) -> None:
+        seq = None
         try:
-            _, q = decode_servo(sample.payload.to_bytes())
+            seq, q = decode_servo(sample.payload.to_bytes())
             reason = self.backend.motion_blocker()
             if reason:
                 raise SafetyStop(reason)
+            if self.envelope is not None:
+                q = self.envelope.check_servo(q, self.backend.motion.setpoint()[0])
             self.backend.motion.servo(q)
             self.counters["servo"] += 1
         except (ValueError, SafetyStop, PlanningError, Busy) as exc:
+            self._answer_refusal(seq, exc)
             self.counters["servo_refused"] += 1
             if self.counters["servo_refused"] % 100 == 1:  # rate-limited: a stream refuses in bursts
                 log.warning("servo setpoint refused (%d so far): %s", self.counters["servo_refused"], exc)
             if isinstance(exc, (SafetyStop, PlanningError)) and self.backend.motion.phase == "servo":
                 self.backend.motion.stop("stopped", f"servo setpoint refused: {exc}")
+
+    def _answer_refusal(self, seq: int | None, exc: Exception) -> None:
+        """Tell the supervisor which setpoint was refused and why (``servo/refused``)."""
+        kind = "safety" if isinstance(exc, (SafetyStop, PlanningError)) else "busy" if isinstance(exc, Busy) \
+            else "bad_request"
+        body = {"seq": seq, "kind": kind, "message": str(exc), "quantity": getattr(exc, "quantity", None),
+                "value": getattr(exc, "value", None), "limit": getattr(exc, "limit", None)}
+        if self._refusals is not None:
+            self._refusals.put(json.dumps(body, default=str))
 
     def _on_supervisor(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.DELETE and self.backend.motion.phase in ("moving", "servo"):

@@ -39,8 +39,10 @@ class CommandFailed(Exception):
 class PandaCommands:
     """Runs the five commands against one backend; ``model`` is the Panda's kinematics."""
 
-    def __init__(self, backend: PandaBackend, model: RobotModel, *, max_tcp_speed_m_s: float):
+    def __init__(self, backend: PandaBackend, model: RobotModel, *, max_tcp_speed_m_s: float, envelope=None):
+        """``envelope``: the bridge's ``BridgeEnvelope``, which checks every motion before it starts."""
         self.backend, self.model, self.max_tcp_speed_m_s = backend, model, max_tcp_speed_m_s
+        self.envelope = envelope
 
     def run(self, command: str, request: dict) -> dict:
         """Dispatch one command; every library error becomes a CommandFailed."""
@@ -60,6 +62,8 @@ class PandaCommands:
     # -- commands -----------------------------------------------------------------------
     def move_joints(self, q, speed_scale: float, timeout_s: float) -> dict:
         self._require_can_move(speed_scale)
+        if self.envelope is not None:
+            self.envelope.check_move(self.backend.motion.setpoint()[0], q, self.backend.motion.limits, speed_scale)
         ticket = self.backend.motion.start_move(q, speed_scale, timeout_s)
         return self._await(ticket, timeout_s)
 
@@ -82,6 +86,8 @@ class PandaCommands:
                                           f"(limit {LINE_MAX_TURN_RAD} rad); use linear=false or turn first")
         direction = (T[:3, 3] - T_now[:3, 3]) / distance
         waypoints = cartesian_line(self.model, q_now, None, direction, distance, LINE_STEP_M)
+        if self.envelope is not None:
+            self.envelope.check_waypoints(waypoints, "linear move_pose")
         speed = speed_scale * self.max_tcp_speed_m_s
         ticket = self.backend.motion.start_path(np.array(waypoints), distance / speed, speed_scale, timeout_s)
         return self._await(ticket, timeout_s)

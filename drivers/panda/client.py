@@ -20,7 +20,7 @@ import numpy as np
 import zenoh
 
 from config.schema import PandaConfig
-from core.errors import DeviceError, DeviceTimeout, SafetyStop
+from core.errors import DeviceError, DeviceTimeout, LimitViolation, SafetyStop
 from drivers.interfaces import (Arm, GripperStatus, Health, JointState, ObjectDetection, RGBDFrame, SafetyState,
                                 ToolPose)
 from drivers.panda.keys import COMMAND_ENCODING, ERROR_KINDS, SERVO_ENCODING, command_key, key, supervisor_key
@@ -58,7 +58,9 @@ class PandaZenoh(Arm):
         self._alive = False
         self._vanished_ns: int | None = None
         self._servo_seq = 0
-        self._counters = {"states": 0, "seq_gaps": 0, "bad_states": 0, "bridge_appeared": 0, "bridge_vanished": 0}
+        self._refusal: dict | None = None  # the bridge's answer to a refused servo setpoint, not yet raised
+        self._counters = {"states": 0, "seq_gaps": 0, "bad_states": 0, "bridge_appeared": 0, "bridge_vanished": 0,
+                          "servo_refused": 0}
 
     # -- connection -------------------------------------------------------------------
     def _connect(self) -> None:
@@ -72,6 +74,7 @@ class PandaZenoh(Arm):
                               "endpoint syntax (tcp/HOST:PORT or tls/HOST:PORT) and the TLS files") from exc
         self._entities = [
             s.declare_subscriber(key(self.prefix, "state"), self._on_state),
+            s.declare_subscriber(key(self.prefix, "servo/refused"), self._on_servo_refused),
             s.liveliness().declare_subscriber(key(self.prefix, "alive"), self._on_alive, history=True),
             s.liveliness().declare_token(supervisor_key(self.prefix, str(s.zid()))),
         ]
@@ -116,6 +119,23 @@ class PandaZenoh(Arm):
             self._latest, self._latest_rx_ns = state, time.monotonic_ns()
             self._counters["states"] += 1
             self._cond.notify_all()
+
+    def _on_servo_refused(self, sample: zenoh.Sample) -> None:
+        try:
+            refusal = json.loads(sample.payload.to_bytes())
+        except ValueError:
+            return
+        with self._cond:
+            self._refusal = refusal
+            self._counters["servo_refused"] += 1
+            self._cond.notify_all()
+
+    def wait_for_servo_refusal(self, timeout_s: float) -> dict | None:
+        """The bridge's newest answer to a refused setpoint (and clear it), or None within ``timeout_s``."""
+        with self._cond:
+            self._cond.wait_for(lambda: self._refusal is not None, timeout_s)
+            refusal, self._refusal = self._refusal, None
+            return refusal
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
         with self._cond:
@@ -216,8 +236,17 @@ class PandaZenoh(Arm):
                                         linear=bool(linear), speed_scale=speed_scale, timeout_s=timeout_s))
 
     def servo_joints(self, q) -> None:
+        """Publish one setpoint; a setpoint the bridge refused since the last call raises LimitViolation
+        (or SafetyStop) here, with the bridge's reason."""
         q = _joint_vector(self.name, q)
         self._require_link()
+        with self._cond:
+            refusal, self._refusal = self._refusal, None
+        if refusal is not None:
+            raise LimitViolation(f"{self.name}: the bridge refused servo setpoint {refusal.get('seq')} "
+                                 f"({refusal.get('kind')}): {refusal.get('message')}",
+                                 quantity=refusal.get("quantity") or refusal.get("kind"),
+                                 value=refusal.get("value"), limit=refusal.get("limit"))
         self._servo_seq += 1
         self._servo_pub.put(encode_servo(self._servo_seq, q))
 

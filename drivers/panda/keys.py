@@ -17,6 +17,8 @@ KEYS = MappingProxyType({
     "state": ("publisher + queryable", "bridge", "PandaState, binary STATE_LAYOUT, at the state rate; "
                                                  "a get returns the newest state"),
     "servo": ("publisher", "supervisor", "one joint setpoint, binary SERVO_LAYOUT"),
+    "servo/refused": ("publisher", "bridge", "JSON {seq, kind, quantity, value, limit, message}: a servo setpoint "
+                                             "the bridge refused (its envelope, or the arm cannot move), and why"),
     "cmd/move_joints": ("queryable", "bridge", "JSON request -> JSON reply when the move ends"),
     "cmd/move_pose": ("queryable", "bridge", "JSON request -> JSON reply when the move ends"),
     "cmd/stop": ("queryable", "bridge", "JSON {} -> JSON reply at standstill"),
