@@ -9,7 +9,6 @@ import pytest
 from controller import assembly
 from core.errors import LimitViolation
 from drivers.ur5 import plan_line
-from sim_fakes.world import UR5_HOME
 from tests.ur5_support import TEST_UR5, fake_controller
 
 HOST = "127.0.0.41"

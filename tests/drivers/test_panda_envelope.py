@@ -5,6 +5,7 @@ supervisor's certificate can command it."""
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -124,7 +125,7 @@ def _tls_client(sim_config, bridge, pki, who: str, connect_timeout_s: float) -> 
 
 @needs_openssl
 def test_only_the_supervisor_certificate_can_command_the_bridge(sim_config, pki, tmp_path):
-    config = yaml.safe_load(open("config/sim.yaml"))
+    config = yaml.safe_load(Path("config/sim.yaml").read_text())
     config["panda"].update(tls_root_ca=str(pki / "ca.pem"), tls_certificate=str(pki / "bridge.pem"),
                            tls_private_key=str(pki / "bridge.key"), supervisor_cert_cn="supervisor")
     (tmp_path / "tls.yaml").write_text(yaml.safe_dump(config))

@@ -13,7 +13,7 @@ from core.errors import SafetyStop
 from drivers.ur5 import LinkLost
 from drivers.ur5.link import ScriptStopped
 from tests.panda_helpers import InThread
-from tests.ur5_support import connected_arm, fake_controller, ur5_config, wait_until
+from tests.ur5_support import connected_arm, fake_controller, ur5_config
 
 HOST = "127.0.0.42"
 STOPJ, SERVO_STOP = "34", "16"
