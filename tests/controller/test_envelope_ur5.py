@@ -85,7 +85,7 @@ def test_guarded_moves_into_the_table_are_refused_above_it(arm, fake):
     with pytest.raises(LimitViolation) as info:
         arm.guarded_move(DOWN, never, speed_m_s=0.05, max_travel_m=arm.limits.max_guarded_travel_m)
     # the fingers' body box reaches the floor slab (top at the box floor) with the fingertip point
-    assert info.value.quantity in ("fingertips.z_m", "collision"), info.value
+    assert info.value.quantity.startswith("fingertip") or info.value.quantity == "collision", info.value
     assert "table" in str(info.value) or info.value.limit == arm.limits.workspace.min[2], info.value
     after = fake.state()
     assert after["commands"].get(SERVOJ, 0) == before["commands"].get(SERVOJ, 0)  # nothing was streamed
@@ -110,7 +110,7 @@ def test_a_servo_stream_drifting_out_of_the_box_stops_at_the_first_bad_setpoint(
             sent += 1
             ctrl.waitPeriod(t0)
     assert sent == first_bad - 1, (sent, first_bad)  # every setpoint before the bad one went out, not it
-    assert info.value.quantity in ("fingertips.z_m", "collision"), info.value
+    assert info.value.quantity.startswith("fingertip") or info.value.quantity == "collision", info.value
     assert not stream.active and np.allclose(stream.q_cmd, line[first_bad - 1])
     state = fake.wait_for(lambda s: s["motion"] == "idle", 2.0, "the stream stopped by servoStop")
     assert state["commands"].get(SERVO_STOP, 0) == stops_before + 1

@@ -51,15 +51,16 @@ def test_a_servo_setpoint_outside_the_box_is_refused_and_answered(link, envelope
     q_near = _lowered(envelope, np.array(PANDA_HOME), 0.001)
     client.move_joints(q_near, speed_scale=1.0, timeout_s=10.0)
     q0 = client.joint_state().q
-    inside, outside = _lowered(envelope, q0, 0.0005), _lowered(envelope, q0, -0.001)
-    client.servo_joints(inside)
+    outside = _lowered(envelope, q0, -0.001)  # 2 mm down in one 5 ms step: within the speed limits
     client.servo_joints(outside)  # 1 mm under the box floor: the bridge must refuse it
     refusal = client.wait_for_servo_refusal(5.0)
     assert refusal is not None, "the bridge did not answer the refused setpoint"
     assert refusal["kind"] == "safety" and refusal["quantity"].endswith(".z_m"), refusal
     assert "outside the workspace" in refusal["message"] and refusal["limit"] == pytest.approx(floor)
-    state = client.wait_for_state(lambda s: s.motion_name == "idle", 2.0)
+    seen = client.state().seq
+    state = client.wait_for_state(lambda s: s.seq > seen + 40 and s.motion_name == "idle", 3.0)  # 0.2 s later
     assert envelope.world_points(state.q)[:, 2].min() >= floor - 1e-6  # the refused setpoint never ran
+    assert np.allclose(state.q, q0, atol=1e-6)
     client.move_joints(PANDA_HOME, speed_scale=1.0, timeout_s=10.0)
 
 
