@@ -46,6 +46,9 @@ class Envelope:
         self.obstacles = tuple(Box(b.name, np.asarray(b.half_extents), T_base_world @ b.T_frame_box)
                                for b in limits.obstacles)
         self._points = limits.tool_points_array
+        self._q_lo, self._q_hi = limits.q_min - _SLACK, limits.q_max + _SLACK
+        self._dq_max = limits.dq_max + _SLACK
+        self._last_points: tuple[np.ndarray, np.ndarray] | None = None  # (q, its world points): streams reuse it
         self._lo, self._hi = np.asarray(limits.workspace.min, float), np.asarray(limits.workspace.max, float)
 
     # -- one configuration ---------------------------------------------------------------------
@@ -55,9 +58,9 @@ class Envelope:
         if q.shape != (n,) or not np.all(np.isfinite(q)):
             raise LimitViolation(f"{self.name}: {what} must be {n} finite joint angles, got {q.tolist()}",
                                  quantity="q", value=q.tolist(), limit=f"{n} finite values")
-        lo, hi = self.limits.q_min, self.limits.q_max
-        bad = np.flatnonzero((q < lo - _SLACK) | (q > hi + _SLACK))
+        bad = np.flatnonzero((q < self._q_lo) | (q > self._q_hi))
         if bad.size:
+            lo, hi = self.limits.q_min, self.limits.q_max
             j = int(bad[0])
             raise LimitViolation(f"{self.name}: {what}: {self.joint(j)} = {q[j]:.4f} rad is outside its limits "
                                  f"[{lo[j]:.4f}, {hi[j]:.4f}] rad; command refused",
@@ -140,17 +143,19 @@ class Envelope:
                 for s in np.linspace(0.0, 1.0, n + 1)]
 
     # -- streamed steps ------------------------------------------------------------------------
-    def check_step(self, q_prev, q, dt_s: float, what: str) -> None:
-        """One setpoint after ``q_prev``, ``dt_s`` later: joint speeds and tool-point speeds."""
+    def check_step(self, q_prev, q, dt_s: float, what: str, points: np.ndarray | None = None) -> None:
+        """One setpoint after ``q_prev``, ``dt_s`` later: joint speeds and tool-point speeds
+        (``points``: the world points at ``q`` when already known)."""
         lim = self.limits
         speed = np.abs(q - q_prev) / dt_s
-        bad = np.flatnonzero(speed > lim.dq_max + _SLACK)
+        bad = np.flatnonzero(speed > self._dq_max)
         if bad.size:
             j = int(bad[0])
             raise LimitViolation(f"{self.name}: {what} on {self.joint(j)} moves at {speed[j]:.4f} rad/s, over "
                                  f"its speed limit {lim.dq_max[j]:.4f} rad/s; command refused",
                                  quantity=f"dq[{j}]", value=float(speed[j]), limit=float(lim.dq_max[j]))
-        v = np.linalg.norm(self.world_points(q) - self.world_points(q_prev), axis=1) / dt_s
+        here = self.world_points(q) if points is None else points
+        v = np.linalg.norm(here - self._points_at(q_prev), axis=1) / dt_s
         i = int(np.argmax(v))
         if v[i] > lim.max_tcp_speed_m_s + _SLACK:
             raise LimitViolation(f"{self.name}: {what} moves {lim.tool_points[i][0]} at {v[i]:.3f} m/s, over the "
@@ -160,10 +165,19 @@ class Envelope:
     def check_setpoint(self, q_prev, q, dt_s: float, what: str = "servo setpoint") -> np.ndarray:
         """Everything a streamed setpoint must satisfy: joints, speeds, tool points, body."""
         q = self.check_joints(q, what)
-        self.check_step(q_prev, q, dt_s, what)
-        self.check_points(self.world_points(q), what)
+        points = self.world_points(q)
+        self.check_step(q_prev, q, dt_s, what, points)
+        self.check_points(points, what)
         self.check_body(q, what)
+        self._last_points = (q, points)
         return q
+
+    def _points_at(self, q) -> np.ndarray:
+        """World points at ``q``, reusing the last setpoint's (a stream's previous one)."""
+        last = self._last_points
+        if last is not None and np.array_equal(last[0], q):
+            return last[1]
+        return self.world_points(q)
 
     def joint(self, j: int) -> str:
         names = self.model.joint_names
