@@ -96,12 +96,22 @@ def test_a_linear_move_whose_fingertips_leave_the_box_between_its_end_points_is_
     assert inner.calls == []
 
 
-def test_the_panda_camera_body_is_checked_against_the_table(sim_config):
+def test_a_panda_pose_with_its_points_in_the_box_but_its_camera_body_in_the_table_is_refused(sim_config):
+    """The flange 7 cm over the table, pointing up: the flange and camera points are inside the box
+    (floor 5 cm), but the camera body behind the lens and the wrist links reach into the table."""
     limits = panda_safety_limits(sim_config)
-    arm = SafeArm(RecordingArm("panda", load_panda(), PANDA_HOME), limits)
-    names = [g for g in ("camera body",) if any(b.name == g for b in limits.tool_boxes)]
-    assert names == ["camera body"]
-    arm.envelope.check_configuration(np.array(PANDA_HOME), "home")  # home is clear
+    inner = RecordingArm("panda", load_panda(), PANDA_HOME)
+    arm = SafeArm(inner, limits)
+    solution = arm.model.ik(invert(limits.T_world_base) @ make_T(np.eye(3), [0.0, 0.3, 0.07]), q_seed=PANDA_HOME,
+                            n_seeds=16)
+    assert solution.success
+    arm.envelope.check_points(arm.envelope.world_points(solution.q), "premise")  # the points alone pass
+    with pytest.raises(LimitViolation) as info:
+        arm.move_joints(solution.q)  # refused on the way there already: a wrist link meets the table
+    assert info.value.quantity == "collision" and "<-> table" in str(info.value), info.value
+    with pytest.raises(LimitViolation, match="camera body <-> table"):
+        arm.envelope.check_body(solution.q, "the target itself")
+    assert inner.calls == []
 
 
 class FrozenAfter:
