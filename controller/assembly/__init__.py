@@ -2,7 +2,12 @@
 
 ``build_cell(config, job, run_dir)`` gives the supervisor its ``CellDevices``: the real cell
 from the config, or (``job.sim``) the simulated world behind the real client stacks.
+``ur5()``, ``panda()`` and ``sim_arms()`` (``arms.py``) are the arms for everything else
+(``cell`` commands, benchmarks); ``tests/controller/test_assembly.py`` fails when anything
+outside this package builds an arm driver.
 """
+
+from controller.assembly.arms import panda, sim_arms, ur5  # noqa: F401 - the package's API
 
 
 def build_cell(config, job, run_dir):

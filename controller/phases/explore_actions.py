@@ -12,7 +12,6 @@ import numpy as np
 
 from config.schema import CellConfig
 from controller.safety import LimitViolation, SafeArm
-from controller.safety_limits import panda_safety_limits, ur5_safety_limits
 from controller.touch import guarded_touch
 from core.transforms import apply, invert, make_T
 from perception.cloud import depth_to_cloud
@@ -42,8 +41,8 @@ class ExplorationDevices:
 def sim_exploration_devices(cell) -> ExplorationDevices:
     """The simulated cell's devices, the arms wrapped in their safety limits."""
     cfg = cell.config
-    return ExplorationDevices(cfg, SafeArm(cell.ur5, ur5_safety_limits(cfg), cell.ur5.model),
-                              SafeArm(cell.panda, panda_safety_limits(cfg), cell.panda.model), cell.camera,
+    ur5, panda = sim_arms(cell)
+    return ExplorationDevices(cfg, ur5, panda, cell.camera,
                               cell.tactile, cell.gripper, cell.T_world_ur5_base, cell.T_tool0_gripper,
                               cell.T_world_panda_base, cell.T_flange_camera)
 
