@@ -7,7 +7,9 @@ from the config, or (``job.sim``) the simulated world behind the real client sta
 outside this package builds an arm driver.
 """
 
-from controller.assembly.arms import panda, sim_arms, ur5  # noqa: F401 - the package's API
+from controller.assembly.arms import panda, sim_arms, ur5
+
+__all__ = ["build_cell", "panda", "sim_arms", "ur5"]
 
 
 def build_cell(config, job, run_dir):

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from config.schema import CellConfig
+from controller.assembly import sim_arms
 from controller.safety import LimitViolation, SafeArm
 from controller.touch import guarded_touch
 from core.transforms import apply, invert, make_T
