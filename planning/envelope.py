@@ -17,14 +17,15 @@ import numpy as np
 
 from config.safety_limits import SafetyLimits
 from core.errors import LimitViolation
-from core.transforms import invert, make_T, matrix_to_quat, quat_to_matrix, rotation_angle
+from core.transforms import invert
 from planning.collision import Box
 from planning.kinematics import RobotModel, load_panda, load_ur5
+from planning.lines import follow_line, line_poses
 
 _SLACK = 1e-9
 # Path sampling: at least this fine in joint space (rad) and along a line (m, rad of turn),
 # so that a tool point 1 m from the axis moves at most ~2 cm between samples.
-JOINT_SAMPLE_RAD, LINE_SAMPLE_M, TURN_SAMPLE_RAD = 0.02, 0.01, 0.02
+JOINT_SAMPLE_RAD = 0.02
 
 
 def envelope_model(limits: SafetyLimits) -> RobotModel:
@@ -123,24 +124,17 @@ class Envelope:
         poses = self.line_poses(self.model.fk(q0), T1)
         for k, T in enumerate(poses[1:], 1):
             self.check_points(self.points_at_pose(T), f"{what} (sample {k} of {len(poses) - 1} on the line)")
-        path, q = [np.asarray(q0, float)], np.asarray(q0, float)
-        for k, T in enumerate(poses[1:], 1):
-            r = self.model.ik(T, q_seed=q, n_seeds=0)  # stay on the branch the arm is on
+        path = [np.asarray(q0, float)]
+        for k, r in follow_line(self.model, q0, poses):  # stays on the branch the arm is on
             if not r.success:
                 raise LimitViolation(f"{self.name}: {what}: the line cannot be followed at sample {k} of "
                                      f"{len(poses) - 1} (IK residual {r.pos_err_m * 1e3:.2f} mm); command refused",
                                      quantity="line_reach_error_m", value=r.pos_err_m, limit=1e-4)
-            q = self.check_configuration(r.q, f"{what} (sample {k} on the line)")
-            path.append(q)
+            path.append(self.check_configuration(r.q, f"{what} (sample {k} on the line)"))
         return path
 
     def line_poses(self, T0: np.ndarray, T1: np.ndarray) -> list[np.ndarray]:
-        distance = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
-        turn = rotation_angle(T0[:3, :3].T @ T1[:3, :3])
-        n = max(self.limits.path_samples, math.ceil(distance / LINE_SAMPLE_M), math.ceil(turn / TURN_SAMPLE_RAD))
-        q0, q1 = matrix_to_quat(T0[:3, :3]), matrix_to_quat(T1[:3, :3])
-        return [make_T(quat_to_matrix(_slerp(q0, q1, s)), T0[:3, 3] + s * (T1[:3, 3] - T0[:3, 3]))
-                for s in np.linspace(0.0, 1.0, n + 1)]
+        return line_poses(T0, T1, min_samples=self.limits.path_samples)
 
     # -- streamed steps ------------------------------------------------------------------------
     def check_step(self, q_prev, q, dt_s: float, what: str, points: np.ndarray | None = None) -> None:
@@ -184,13 +178,3 @@ class Envelope:
         return names[j] if j < len(names) else f"joint {j}"
 
 
-def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    """Spherical interpolation of unit quaternions [w, x, y, z], the short way round."""
-    d = float(np.dot(q0, q1))
-    if d < 0.0:
-        q1, d = -q1, -d
-    if d > 0.9995:  # nearly equal: linear is exact enough and avoids dividing by ~0
-        q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
-    theta = math.acos(min(d, 1.0))
-    return (math.sin((1 - s) * theta) * q0 + math.sin(s * theta) * q1) / math.sin(theta)

@@ -19,6 +19,7 @@ from scipy.spatial import cKDTree
 
 from config.hand_geometry import T_gripper_finger, finger_box, pad_taxels
 from config.schema import GripperConfig, PadLayout, TactileSensorConfig
+from core.errors import LimitViolation
 from core.transforms import apply, invert, make_T
 from planning.collision import table_box
 
@@ -115,8 +116,13 @@ def approach_lines(lo, hi, grid_m: float, standoff_m: float, min_height_m: float
 def touch_candidates(lo, hi, pads: list[PadSpec], *, gripper: GripperConfig, opening_m: float, model,
                      T_world_base: np.ndarray, T_tool0_gripper: np.ndarray, q_seed: np.ndarray,
                      obstacle_points: np.ndarray, clearance_m: float, grid_m: float, standoff_m: float,
-                     rise_m: float = 0.12) -> list[TouchCandidate]:
-    """Every grid line x pad that is clear of the other objects and the table and reachable by the UR5."""
+                     rise_m: float = 0.12, envelope=None) -> list[TouchCandidate]:
+    """Every grid line x pad that is clear of the other objects and the table and reachable by the UR5.
+
+    ``envelope`` (the arm's ``planning.envelope.Envelope``): when given, the arm's whole body at the
+    pose above, the start and the end must pass it too, so the safety envelope never refuses a
+    candidate the planner kept (its floor slab and obstacles are stricter than the bare table).
+    """
     fingers = _FingerBoxes(gripper, opening_m, clearance_m, obstacle_points)
     T_base_world, to_tool0 = invert(T_world_base), invert(T_tool0_gripper)
     table = (table_box(top_z_m=0.0).expressed_in(T_base_world),)
@@ -133,11 +139,22 @@ def touch_candidates(lo, hi, pads: list[PadSpec], *, gripper: GripperConfig, ope
             above = make_T(T_start[:3, :3], T_start[:3, 3] + [0.0, 0.0, rise_m])
             end = make_T(T_start[:3, :3], T_start[:3, 3] + direction * travel)
             q = _reach(model, [T_base_world @ T @ to_tool0 for T in (above, T_start, end)], q_seed)
-            if q is None or model.in_collision(q[1], table):
+            if q is None or model.in_collision(q[1], table) or not _body_clear(envelope, q):
                 continue
             kept.append(TouchCandidate(pad.sensor, pad.pad, kind, start, direction, float(travel), T_start,
                                        apply(T_start, pad.samples), q[0], q[1]))
     return kept
+
+
+def _body_clear(envelope, solutions) -> bool:
+    if envelope is None:
+        return True
+    try:
+        for q in solutions:
+            envelope.check_configuration(q, "touch candidate")
+    except LimitViolation:
+        return False
+    return True
 
 
 def _straight(T_start: np.ndarray, direction: np.ndarray, length: float) -> list[np.ndarray]:

@@ -135,7 +135,7 @@ def _candidates(dev: ExplorationDevices, target: ExplorationTarget, grid: Occupa
                                model=dev.ur5.model, T_world_base=dev.T_world_ur5_base,
                                T_tool0_gripper=dev.T_tool0_gripper, q_seed=dev.ur5.joint_state().q,
                                obstacle_points=target.obstacle_points, clearance_m=ex.touch_clearance_m,
-                               grid_m=ex.touch_grid_m, standoff_m=ex.touch_standoff_m)
+                               grid_m=ex.touch_grid_m, standoff_m=ex.touch_standoff_m, envelope=dev.ur5.envelope)
     return views, touches
 
 

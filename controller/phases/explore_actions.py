@@ -13,7 +13,7 @@ import numpy as np
 from config.schema import CellConfig
 from controller.assembly import sim_arms
 from controller.safety import LimitViolation, SafeArm
-from controller.touch import guarded_touch
+from controller.touch import guarded_touch, stale_after_s
 from core.transforms import apply, invert, make_T
 from perception.cloud import depth_to_cloud
 from perception.occupancy import LogOdds, OccupancyGrid
@@ -102,10 +102,16 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
         dev.ur5.move_pose(tool(T_start), linear=True)
     except LimitViolation as exc:
         raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
-    dev.ur5.move_pose(tool(T_guard), linear=True)
+    try:  # the envelope checks the whole arm along the line: its body may meet the table on the way in
+        dev.ur5.move_pose(tool(T_guard), linear=True)
+    except LimitViolation as exc:
+        # back the way it came (the line it arrived on was accepted), then the candidate counts as infeasible
+        dev.ur5.move_pose(dev.ur5.model.fk(touch.q_above), linear=True)
+        raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
     result = guarded_touch(dev.ur5, dev.tactile, tool(T_guard), T_base_world[:3, :3] @ touch.direction,
                            max_travel_m=touch.max_travel_m - fast, speed_m_s=ex.touch_speed_m_s,
-                           tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n)
+                           tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
+                           max_sample_age_s=stale_after_s(cfg.tactile))
     contacts = _contacts(dev, result, opening_m) if result.contacted else []
     dev.ur5.move_pose(tool(T_start), linear=True)  # retract along the line, then up
     dev.ur5.move_joints(touch.q_above)

@@ -13,6 +13,7 @@ from config.schema import JointLimits
 from core.errors import DeviceTimeout, SafetyStop
 from drivers.interfaces import Arm, Health, JointState, SafetyState, ToolPose
 from planning.kinematics import RobotModel
+from planning.lines import follow_line, line_poses
 from planning.trajectories import MotionLimits, plan_joint_trajectory
 from sim_fakes.world.clock import SimClock
 
@@ -84,7 +85,14 @@ class SimArm(Arm):
     def move_pose(self, T_base_tool, *, linear: bool = False, speed_scale: float = 0.5,
                   timeout_s: float = 30.0) -> JointState:
         self._require_motion_allowed()
-        solution = self.model.ik(np.asarray(T_base_tool, float), q_seed=self._q)
+        T = np.asarray(T_base_tool, float)
+        if linear:  # along the line, on the branch the arm is on, as a UR's moveL and as SafeArm checks it
+            solution = None
+            for _, solution in follow_line(self.model, self._q, line_poses(self.model.fk(self._q), T)):
+                if not solution.success:
+                    break
+        else:
+            solution = self.model.ik(T, q_seed=self._q)
         if not solution.success:
             raise SafetyStop(f"{self.name}: pose out of reach (IK residual {solution.pos_err_m * 1000:.1f} mm, "
                              f"{np.degrees(solution.rot_err_rad):.1f} deg); choose a reachable pose")
