@@ -323,6 +323,70 @@ class SimulationConfig(Section):
     dt_s: PositiveFloat = 0.002
 
 
+class TargetSelectorConfig(Section):
+    """How the declutter phase finds the target in the top view's colour image.
+
+    ``sim_mask``: the simulated camera's ground-truth mask of the target (sim only);
+    ``hsv``: pixels inside [hsv_min, hsv_max] (OpenCV HSV: H 0-179, S and V 0-255);
+    ``roi``: pixels inside the box ``roi`` = [u_min, v_min, u_max, v_max] (px);
+    ``mask_file``: a PNG mask the size of the image (non-zero = target).
+    """
+
+    kind: Literal["sim_mask", "hsv", "roi", "mask_file"] = "sim_mask"
+    hsv_min: Vec3 = [0.0, 0.0, 0.0]
+    hsv_max: Vec3 = [179.0, 255.0, 255.0]
+    roi: Annotated[list[int], Field(min_length=4, max_length=4)] = [0, 0, 0, 0]
+    mask_file: str = ""
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.kind == "mask_file" and not self.mask_file:
+            raise ValueError("kind 'mask_file' needs mask_file: the path of a PNG mask of the target")
+        if self.kind == "roi" and not (self.roi[2] > self.roi[0] and self.roi[3] > self.roi[1]):
+            raise ValueError(f"roi={self.roi}: give [u_min, v_min, u_max, v_max] with u_max > u_min, v_max > v_min")
+        return self
+
+
+class DeclutterConfig(Section):
+    """Phase 1, declutter (docs/declutter.md): top view, segmentation, graph, actions (m, px, counts).
+
+    ``top_view_eye_m`` / ``top_view_look_at_m``: where the viewer's camera looks from
+    and at (world). Segmentation: RANSAC table plane within ``plane_threshold_m``;
+    points higher than ``min_height_m`` above it are clustered (neighbours within
+    ``cluster_radius_m`` and ``colour_tolerance`` in chromaticity), clusters under
+    ``min_cluster_points`` dropped. Graph: proximity edges under ``finger_clearance_m``,
+    overlap edges when footprints share ``min_overlap_area_m2`` and one top is
+    ``overlap_height_margin_m`` higher. Actions: a grasp when the object's width along
+    the closing axis plus ``grasp_margin_m`` fits ``grasp_max_width_m``; a push of
+    ``push_distance_m``; grasped objects go to ``drop_zone_xy_m``. At most
+    ``action_budget`` actions (retries included) per phase.
+    """
+
+    top_view_eye_m: Vec3 = [0.0, 0.1, 0.65]
+    top_view_look_at_m: Vec3 = [0.0, 0.0, 0.0]
+    depth_stride: Annotated[int, Field(ge=1, le=8)] = 1
+    plane_threshold_m: PositiveFloat = 0.005
+    plane_iterations: Annotated[int, Field(ge=10)] = 200
+    min_height_m: PositiveFloat = 0.006
+    cluster_radius_m: PositiveFloat = 0.008
+    colour_tolerance: PositiveFloat = 0.05
+    min_cluster_points: Annotated[int, Field(ge=1)] = 40
+    min_target_pixels: Annotated[int, Field(ge=1)] = 5
+    transparency_iou_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.5
+    finger_clearance_m: PositiveFloat = 0.02
+    min_overlap_area_m2: PositiveFloat = 2e-5
+    overlap_height_margin_m: PositiveFloat = 0.005
+    grasp_max_width_m: PositiveFloat = 0.13
+    grasp_margin_m: PositiveFloat = 0.02
+    grasp_depth_m: PositiveFloat = 0.025
+    push_distance_m: PositiveFloat = 0.12
+    push_height_m: PositiveFloat = 0.015
+    approach_height_m: PositiveFloat = 0.12
+    drop_zone_xy_m: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.42, -0.22]
+    action_budget: Annotated[int, Field(ge=1, le=50)] = 10
+    target_selector: TargetSelectorConfig = TargetSelectorConfig()
+
+
 class CellConfig(Section):
     """The whole cell."""
 
@@ -334,6 +398,7 @@ class CellConfig(Section):
     tactile: Annotated[list[TactileSensorConfig], Field(min_length=1)]
     camera: CameraConfig
     simulation: SimulationConfig = SimulationConfig()
+    declutter: DeclutterConfig = DeclutterConfig()
 
     @model_validator(mode="after")
     def _pads_fit_fingers(self):

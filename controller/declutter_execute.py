@@ -1,0 +1,76 @@
+"""Execute one planned declutter action through the device interfaces.
+
+Moves go to the UR5 through ``SafeArm`` (joint-space moves to checked IK
+solutions, linear moves for descents, sweeps and lifts); the gripper opens and
+closes. A grasp counts as held only when the jaws stop on something while closing
+(``CONTACT_CLOSING``); otherwise the jaws open again and the arm withdraws, and
+the next top view decides what to do. Nothing here moves an object itself.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controller.declutter_devices import DeclutterDevices
+from core.transforms import invert
+from drivers.interfaces import ObjectDetection
+from planning.declutter_actions import ActionPlan
+
+GRIPPER_SPEED_M_S = 0.1
+GRIPPER_FORCE_N = 60.0
+MOVE_SPEED_SCALE = 0.5
+LINEAR_SPEED_SCALE = 0.2
+MOVE_TIMEOUT_S = 30.0
+WITHDRAW_M = 0.12
+
+
+@dataclass
+class ActionRecord:
+    """What one action did: its plan, whether the jaws held something, the steps run, time (s)."""
+
+    index: int
+    kind: str
+    name: str
+    held: bool | None
+    steps_done: list[str] = field(default_factory=list)
+    wall_s: float = 0.0
+    note: str = ""
+    detail: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {"index": self.index, "kind": self.kind, "object": self.name, "held": self.held,
+                "steps": self.steps_done, "wall_s": round(self.wall_s, 3), "note": self.note, "plan": self.detail}
+
+
+def _move(devices: DeclutterDevices, T_world_gripper: np.ndarray, linear: bool) -> None:
+    T_base_tool0 = invert(devices.T_world_ur5_base) @ T_world_gripper @ invert(devices.T_tool0_gripper)
+    devices.ur5.move_pose(T_base_tool0, linear=linear, speed_scale=LINEAR_SPEED_SCALE if linear else MOVE_SPEED_SCALE,
+                          timeout_s=MOVE_TIMEOUT_S)
+
+
+def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRecord:
+    """Run ``plan``'s steps; device errors and safety stops propagate to the caller (which holds the cell)."""
+    t0 = time.monotonic()
+    record = ActionRecord(index, plan.kind, plan.name, None if plan.kind == "push" else False, detail=plan.detail)
+    last_pose = None
+    for step in plan.steps:
+        if step.kind == "gripper":
+            status = devices.gripper.move(step.width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N)
+            if plan.kind == "grasp" and step.label == "close":
+                record.held = status.object_detection == ObjectDetection.CONTACT_CLOSING
+                if not record.held:
+                    record.note = f"the jaws closed to {status.width_m * 1000:.1f} mm without stopping on the object"
+                    devices.gripper.move(plan.steps[0].width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N)
+                    if last_pose is not None:
+                        withdraw = last_pose.copy()
+                        withdraw[2, 3] += WITHDRAW_M
+                        _move(devices, withdraw, linear=True)
+                    record.steps_done.append("withdraw")
+                    break
+        else:
+            _move(devices, step.T_world_gripper, step.linear)
+            last_pose = step.T_world_gripper
+        record.steps_done.append(step.label)
+    record.wall_s = time.monotonic() - t0
+    return record

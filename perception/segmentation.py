@@ -1,0 +1,248 @@
+"""Top-view segmentation: the table plane and the object instances on it.
+
+From one RGB-D frame, its camera pose ``T_world_camera`` and a target mask:
+1. back-project the depth into a world-frame cloud (``perception.cloud``);
+2. fit the table plane by RANSAC (seeded, so the same frame gives the same plane);
+3. keep the points higher than ``min_height_m`` above it; the target's are those in
+   the target mask, the rest are clustered over the image grid: neighbouring pixels
+   join when their points lie within ``cluster_radius_m`` and their chromaticity
+   (colour / sum, which shading does not change) within ``colour_tolerance``;
+4. describe every object (``ObjectObservation``): cloud, centroid, top-view oriented
+   box, height above the table and convex footprint; an object whose pixels ring the
+   target's mask and lie nearer the camera covers the target (``covers_target``).
+A target with too little depth (transparent) is placed from its mask instead: its
+pixels' rays meet the table plane there, and its height stays unknown (NaN).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from config.schema import DeclutterConfig
+from core.errors import PerceptionError
+from core.transforms import apply
+from perception.cloud import depth_to_cloud
+from core.polygons import convex_footprint
+
+TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points
+OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
+OCCLUSION_MIN_PX = 3
+MIN_TARGET_DEPTH_POINTS = 3  # a mostly covered target is still placed from the sliver that shows
+
+
+@dataclass(frozen=True)
+class TablePlane:
+    """``normal . p + offset = 0`` (world frame, unit normal pointing up); ``inliers``: supporting points."""
+
+    normal: np.ndarray
+    offset: float
+    inliers: int
+
+    def height(self, points: np.ndarray) -> np.ndarray:
+        """Signed height (m) of world points above the plane."""
+        return points @ self.normal + self.offset
+
+
+@dataclass
+class ObjectObservation:
+    """One object seen from the top view (world frame, m).
+
+    ``pixels``: (N, 2) row, col of its points (or of its mask, without depth);
+    ``obb_centre``/``obb_axes`` (columns x, y, z)/``obb_half_extents``: the oriented
+    box, upright, from the table to the top; ``height_m``: top above the table
+    (NaN when unknown); ``footprint``: convex polygon (K, 2) in world xy.
+    """
+
+    name: str
+    is_target: bool
+    points: np.ndarray
+    pixels: np.ndarray
+    centroid: np.ndarray
+    obb_centre: np.ndarray
+    obb_axes: np.ndarray
+    obb_half_extents: np.ndarray
+    height_m: float
+    footprint: np.ndarray
+    has_depth: bool = True
+    covers_target: bool = False  # borders the target's mask in the image and is nearer the camera there
+
+
+@dataclass
+class Segmentation:
+    """The table, the target (None when the mask found nothing usable) and the other objects."""
+
+    plane: TablePlane
+    target: ObjectObservation | None
+    objects: list[ObjectObservation]
+    target_mask_pixels: int
+    target_depth_pixels: int
+    image_shape: tuple[int, int] = (0, 0)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def all_objects(self) -> list[ObjectObservation]:
+        return ([self.target] if self.target is not None else []) + self.objects
+
+
+def fit_table_plane(points: np.ndarray, *, threshold_m: float, iterations: int, seed: int = 0,
+                    max_tilt_rad: float = 0.35) -> TablePlane:
+    """RANSAC plane through the most points within ``threshold_m``, normal within ``max_tilt_rad`` of world z."""
+    if len(points) < 3:
+        raise PerceptionError(f"the top view has {len(points)} depth points; the table plane needs at least 3 "
+                              "(is the camera pointed at the table?)")
+    rng = np.random.default_rng(seed)
+    sample = points[rng.choice(len(points), min(len(points), 20000), replace=False)]
+    best, best_count = None, -1
+    for _ in range(iterations):
+        a, b, c = sample[rng.choice(len(sample), 3, replace=False)]
+        n = np.cross(b - a, c - a)
+        norm = np.linalg.norm(n)
+        if norm < 1e-12:
+            continue
+        n = n / norm * np.sign(n[2] or 1.0)
+        if np.arccos(min(1.0, abs(n[2]))) > max_tilt_rad:
+            continue
+        count = int(np.count_nonzero(np.abs(sample @ n - n @ a) < threshold_m))
+        if count > best_count:
+            best, best_count = (n, -n @ a), count
+    if best is None:
+        raise PerceptionError("no horizontal plane found in the top view; check the camera pose and the table")
+    n, d = best
+    inliers = points[np.abs(points @ n + d) < threshold_m]
+    centre = inliers.mean(axis=0)
+    _, _, vt = np.linalg.svd(inliers - centre, full_matrices=False)  # least-squares refinement
+    n = vt[2] * np.sign(vt[2][2] or 1.0)
+    return TablePlane(n, float(-n @ centre), len(inliers))
+
+
+def cluster_on_grid(pixels: np.ndarray, points: np.ndarray, colours: np.ndarray, image_shape, *,
+                    radius_m: float, colour_tolerance: float) -> np.ndarray:
+    """Connected components over 8-neighbouring pixels; returns a label per point."""
+    h, w = image_shape
+    index = np.full((h, w), -1, np.int64)
+    index[pixels[:, 0], pixels[:, 1]] = np.arange(len(pixels))
+    chroma = colours.astype(float) / np.maximum(colours.astype(float).sum(axis=1, keepdims=True), 1.0)
+    rows, cols = [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        c0, c1 = max(0, -dc), w - max(0, dc)
+        a = index[0:h - dr, c0:c1].ravel()
+        b = index[dr:h, c0 + dc:c1 + dc].ravel()
+        both = (a >= 0) & (b >= 0)
+        a, b = a[both], b[both]
+        near = np.linalg.norm(points[a] - points[b], axis=1) < radius_m
+        alike = np.abs(chroma[a] - chroma[b]).max(axis=1) < colour_tolerance
+        rows.append(a[near & alike])
+        cols.append(b[near & alike])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(len(r)), (r, c)), shape=(len(points), len(points)))
+    return connected_components(graph, directed=False)[1]
+
+
+def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlane, *, is_target: bool = False,
+             has_depth: bool = True, height_m: float | None = None) -> ObjectObservation:
+    """An observation from an object's world points: footprint, upright oriented box, height."""
+    heights = plane.height(points)
+    height = float(np.percentile(heights, TOP_PERCENTILE)) if height_m is None else height_m
+    footprint = convex_footprint(points[:, :2])
+    yaw, centre_xy, half_xy = min_area_rectangle(footprint)
+    c, s = np.cos(yaw), np.sin(yaw)
+    axes = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    top = height if np.isfinite(height) else 0.0
+    return ObjectObservation(name, is_target, points, pixels, points.mean(axis=0),
+                             np.array([centre_xy[0], centre_xy[1], top / 2]), axes,
+                             np.array([half_xy[0], half_xy[1], top / 2]), height, footprint, has_depth)
+
+
+def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(yaw rad, centre (2,), half extents (2,)) of the smallest rectangle around a convex polygon."""
+    if len(footprint) < 2:
+        centre = footprint.mean(axis=0) if len(footprint) else np.zeros(2)
+        return 0.0, centre, np.zeros(2)
+    best = None
+    for i in range(len(footprint)):
+        edge = footprint[(i + 1) % len(footprint)] - footprint[i]
+        yaw = float(np.arctan2(edge[1], edge[0]))
+        c, s = np.cos(yaw), np.sin(yaw)
+        local = footprint @ np.array([[c, -s], [s, c]])  # coordinates along (edge, normal)
+        lo, hi = local.min(axis=0), local.max(axis=0)
+        area = float(np.prod(hi - lo))
+        if best is None or area < best[0]:
+            mid = (lo + hi) / 2
+            best = (area, yaw, np.array([c * mid[0] - s * mid[1], s * mid[0] + c * mid[1]]), (hi - lo) / 2)
+    return best[1], best[2], best[3]
+
+
+def _rays_on_plane(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane: TablePlane) -> np.ndarray:
+    """World points where the rays of pixels (row, col) meet the table plane."""
+    dirs = np.column_stack([(pixels[:, 1] - K[0, 2]) / K[0, 0], (pixels[:, 0] - K[1, 2]) / K[1, 1],
+                            np.ones(len(pixels))]) @ T_world_camera[:3, :3].T
+    origin = T_world_camera[:3, 3]
+    t = -(plane.normal @ origin + plane.offset) / (dirs @ plane.normal)
+    return origin + dirs * t[:, None]
+
+
+def segment_top_view(depth: np.ndarray, colour: np.ndarray, K: np.ndarray, depth_scale: float,
+                     T_world_camera: np.ndarray, target_mask: np.ndarray, config: DeclutterConfig, *,
+                     depth_min_m: float = 0.0, depth_max_m: float = np.inf,
+                     instance_mask: np.ndarray | None = None) -> Segmentation:
+    """Segment one top view (see the module docstring); ``instance_mask`` (H, W int, 0 = none)
+    replaces the clustering when given."""
+    if colour is None or colour.shape[:2] != depth.shape:
+        raise PerceptionError("the top view needs a colour image registered to its depth image")
+    pts, cols, pix = depth_to_cloud(depth, K, depth_scale, depth_min_m=depth_min_m, depth_max_m=depth_max_m,
+                                    colour=colour, stride=config.depth_stride)
+    world = apply(T_world_camera, pts)
+    plane = fit_table_plane(world, threshold_m=config.plane_threshold_m, iterations=config.plane_iterations)
+    above = plane.height(world) > config.min_height_m
+    target_mask = np.zeros(depth.shape, bool) if target_mask is None else np.asarray(target_mask, bool)
+    in_target = target_mask[pix[:, 0], pix[:, 1]] & above
+    seg = Segmentation(plane, None, [], int(target_mask.sum()), int(in_target.sum()), tuple(depth.shape))
+    seg.target = _target_observation(seg, world[in_target], pix[in_target], target_mask, K, T_world_camera, config)
+    rest = above & ~target_mask[pix[:, 0], pix[:, 1]]
+    if instance_mask is not None:
+        labels = instance_mask[pix[rest, 0], pix[rest, 1]].astype(np.int64)
+    else:
+        labels = cluster_on_grid(pix[rest], world[rest], cols[rest], depth.shape,
+                                 radius_m=config.cluster_radius_m, colour_tolerance=config.colour_tolerance)
+    keep = [lab for lab in np.unique(labels)
+            if np.count_nonzero(labels == lab) >= config.min_cluster_points and (instance_mask is None or lab > 0)]
+    keep.sort(key=lambda lab: -np.count_nonzero(labels == lab))
+    for k, lab in enumerate(keep):
+        sel = labels == lab
+        seg.objects.append(describe(f"object_{k + 1}", world[rest][sel], pix[rest][sel], plane))
+    _mark_occluders(seg, target_mask, pts[:, 2], pix, in_target)
+    return seg
+
+
+def _mark_occluders(seg: Segmentation, target_mask: np.ndarray, z_cam: np.ndarray, pix: np.ndarray,
+                    in_target: np.ndarray) -> None:
+    """Objects whose pixels ring the target's mask and lie nearer the camera than the target cover it."""
+    if seg.target is None:
+        return
+    from scipy.ndimage import binary_dilation
+
+    ring = binary_dilation(target_mask, iterations=OCCLUSION_RING_PX) & ~target_mask
+    depth_at = np.full(target_mask.shape, np.nan)
+    depth_at[pix[:, 0], pix[:, 1]] = z_cam
+    target_z = float(np.median(depth_at[pix[in_target, 0], pix[in_target, 1]])) if in_target.any() else np.inf
+    for obs in seg.objects:
+        on_ring = ring[obs.pixels[:, 0], obs.pixels[:, 1]]
+        if np.count_nonzero(on_ring) >= OCCLUSION_MIN_PX:
+            z = depth_at[obs.pixels[on_ring, 0], obs.pixels[on_ring, 1]]
+            obs.covers_target = bool(np.nanmedian(z) < target_z)
+
+
+def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, config) -> ObjectObservation | None:
+    """The target from its depth points, or from its mask when it has too little depth."""
+    if seg.target_mask_pixels < config.min_target_pixels:
+        return None
+    if len(points) >= MIN_TARGET_DEPTH_POINTS:
+        return describe("target", points, pixels, seg.plane, is_target=True)
+    seg.notes.append(f"the target has {len(points)} depth points for {seg.target_mask_pixels} mask pixels: "
+                     "placed from its mask on the table plane, height unknown")
+    mask_pixels = np.argwhere(target_mask)
+    on_plane = _rays_on_plane(mask_pixels.astype(float), K, T_world_camera, seg.plane)
+    return describe("target", on_plane, mask_pixels, seg.plane, is_target=True, has_depth=False,
+                    height_m=float("nan"))

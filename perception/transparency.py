@@ -1,0 +1,62 @@
+"""The seed's transparency heuristic, from one top view.
+
+The target's box in the colour image (its mask's pixels) against the box of the
+mask pixels that have valid depth: an opaque target returns depth almost
+everywhere it is seen, so the boxes agree (IoU near 1); a transparent one returns
+none, a specular one loses patches, so the IoU drops. Below the threshold the
+target is called transparent (or specular), and exploration should trust touches
+over views.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.errors import PerceptionError
+
+
+@dataclass(frozen=True)
+class TransparencyResult:
+    """Boxes are (u_min, v_min, u_max, v_max) px, inclusive; ``depth_box`` None without depth."""
+
+    iou: float
+    transparent: bool
+    colour_box: tuple[int, int, int, int]
+    depth_box: tuple[int, int, int, int] | None
+    threshold: float
+
+    def to_json(self) -> dict:
+        return {"iou": round(self.iou, 4), "transparent": self.transparent, "threshold": self.threshold,
+                "colour_box_px": list(self.colour_box), "depth_box_px": None if self.depth_box is None
+                else list(self.depth_box)}
+
+
+def mask_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    rows, cols = np.nonzero(mask)
+    if not len(rows):
+        return None
+    return int(cols.min()), int(rows.min()), int(cols.max()), int(rows.max())
+
+
+def box_iou(a, b) -> float:
+    """IoU of two inclusive pixel boxes; 0 when either is None."""
+    if a is None or b is None:
+        return 0.0
+    iw = min(a[2], b[2]) - max(a[0], b[0]) + 1
+    ih = min(a[3], b[3]) - max(a[1], b[1]) + 1
+    inter = max(iw, 0) * max(ih, 0)
+    area = lambda r: (r[2] - r[0] + 1) * (r[3] - r[1] + 1)  # noqa: E731
+    return inter / float(area(a) + area(b) - inter)
+
+
+def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: float) -> TransparencyResult:
+    """IoU of the target's colour box and its valid-depth box; transparent when below ``threshold``."""
+    target_mask = np.asarray(target_mask, bool)
+    if target_mask.shape != np.shape(depth):
+        raise PerceptionError(f"target mask {target_mask.shape} and depth image {np.shape(depth)} differ in size")
+    colour_box = mask_box(target_mask)
+    if colour_box is None:
+        raise PerceptionError("the target mask is empty: transparency needs the target in view")
+    depth_box = mask_box(target_mask & (np.asarray(depth) > 0))
+    iou = box_iou(colour_box, depth_box)
+    return TransparencyResult(iou, iou < threshold, colour_box, depth_box, threshold)

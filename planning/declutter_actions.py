@@ -1,0 +1,284 @@
+"""Grasp and push actions that remove one object in the declutter phase.
+
+Pure geometry on what the top view saw (world frame, m); every candidate is
+checked for IK reachability of the UR5 and for collision of its links with the
+table and the other objects' boxes (``planning.kinematics``), and for the fingers'
+clearance from the other objects' clouds.
+
+- Grasp: top-down and antipodal. The jaws close along a horizontal axis ``c``;
+  the object's footprint must be narrower along ``c`` than the stroke allows, and
+  its two extreme points along +-c (the contacts) must both lie under the finger
+  pads, so the closing line passes through both. Candidates: the footprint's
+  narrow axis and turns of it. The object is carried to the drop zone.
+- Push: the closed fingers stand behind the object and sweep it straight away
+  from the target (and at turns of that direction) by ``push_distance_m``; the
+  swept footprint must keep clear of the target and stay on the table.
+
+Objects are duck-typed: ``name``, ``points`` (N, 3), ``footprint`` (K, 2) and
+``height_m`` (top above the table), as ``perception.segmentation`` gives them.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from config.schema import Box as WorkspaceBox, DeclutterConfig, GripperConfig
+from core.polygons import contains, convex_footprint, intersection_area, polygon_distance
+from core.transforms import invert, make_T
+from planning.collision import Box, table_box
+from planning.kinematics import RobotModel
+
+GRASP_TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 90.0)
+PUSH_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
+FINGER_MARGIN_M = 0.004  # clearance kept between a finger and anything it must not touch
+PUSH_STANDOFF_M = 0.008  # the fingers come down this far behind the object
+TARGET_CLEARANCE_M = 0.01  # a pushed object's sweep keeps this far from the target
+TABLE_MARGIN_M = 0.03  # a pushed object stays this far inside the table's edge
+MIN_TIP_Z_M = 0.004
+CONTACT_BAND_M = 0.006  # footprint points this close to a jaw's extreme count as its contact  # fingertips never go lower above the table
+LIFT_M = 0.15  # a grasped object is lifted this far above its grasp
+
+
+@dataclass(frozen=True)
+class Step:
+    """One executor step: ``move`` to ``T_world_gripper`` (``linear`` or joint space), or set ``gripper`` width."""
+
+    kind: str  # "move" | "gripper"
+    label: str
+    T_world_gripper: np.ndarray | None = None
+    linear: bool = False
+    width_m: float = 0.0
+
+
+@dataclass
+class ActionPlan:
+    """A checked action on ``name``: ``kind`` grasp or push, and the steps that execute it."""
+
+    kind: str
+    name: str
+    steps: list[Step]
+    detail: dict = field(default_factory=dict)
+
+
+@dataclass
+class ActionContext:
+    """Everything a plan is checked against; poses 4x4 (m)."""
+
+    model: RobotModel
+    T_world_base: np.ndarray
+    T_tool0_gripper: np.ndarray
+    gripper: GripperConfig
+    declutter: DeclutterConfig
+    workspace: WorkspaceBox
+    table_size_xy: tuple[float, float]
+    q_seed: np.ndarray
+
+    def T_base_tool0(self, T_world_gripper: np.ndarray) -> np.ndarray:
+        return invert(self.T_world_base) @ T_world_gripper @ invert(self.T_tool0_gripper)
+
+    @property
+    def tip_offset_m(self) -> float:
+        """Gripper origin to fingertips along gripper z (m)."""
+        return self.gripper.finger_root_z_m + self.gripper.finger.length
+
+
+def gripper_down(tip_xyz, closing_axis_xy, ctx: ActionContext) -> np.ndarray:
+    """T_world_gripper with the fingers pointing down, closing along ``closing_axis_xy``, tips at ``tip_xyz``."""
+    y = np.array([closing_axis_xy[0], closing_axis_xy[1], 0.0])
+    y /= np.linalg.norm(y)
+    z = np.array([0.0, 0.0, -1.0])
+    R = np.column_stack([np.cross(y, z), y, z])
+    return make_T(R, np.asarray(tip_xyz, float) - z * ctx.tip_offset_m)
+
+
+def raised(T: np.ndarray, dz: float) -> np.ndarray:
+    out = T.copy()
+    out[2, 3] += dz
+    return out
+
+
+def reachable(poses: list[np.ndarray], ctx: ActionContext, obstacles: list[Box]) -> tuple[bool, str]:
+    """IK for every pose in turn (each seeded by the last), inside the workspace, without collision."""
+    q = ctx.q_seed
+    for T in poses:
+        tip = T[:3, 3] + T[:3, 2] * ctx.tip_offset_m
+        for point in (T[:3, 3], tip):
+            if not ctx.workspace.contains(point):
+                return False, f"a gripper point {np.round(point, 3).tolist()} leaves the workspace"
+        solution = ctx.model.ik(ctx.T_base_tool0(T), q_seed=q, n_seeds=4)
+        if not solution.success:
+            return False, f"no IK solution at gripper position {np.round(T[:3, 3], 3).tolist()}"
+        if ctx.model.in_collision(solution.q, obstacles):
+            return False, f"the arm collides at gripper position {np.round(T[:3, 3], 3).tolist()}"
+        q = solution.q
+    return True, ""
+
+
+def obstacle_boxes(others, ctx: ActionContext) -> list[Box]:
+    """The table and each other object's upright bounding box, in the UR5 base frame."""
+    T_base_world = invert(ctx.T_world_base)
+    boxes = [table_box(0.0, ctx.table_size_xy[0] / 2, ctx.table_size_xy[1] / 2).expressed_in(T_base_world)]
+    for o in others:
+        if not len(o.points) or not np.isfinite(o.height_m):
+            continue
+        lo, hi = o.points.min(axis=0), o.points.max(axis=0)
+        hi[2], lo[2] = max(hi[2], 0.002), 0.0
+        half = np.maximum((hi - lo) / 2, 1e-3)
+        boxes.append(Box(o.name, half, T_base_world @ make_T(np.eye(3), (lo + hi) / 2)))
+    return boxes
+
+
+def _points_in_finger(points: np.ndarray, centre_xy, along, across, half_along, half_across, z_min) -> bool:
+    """Any point inside a finger's vertical column (rectangle in xy, above ``z_min``)?"""
+    if not len(points):
+        return False
+    d = points[:, :2] - centre_xy
+    inside = (np.abs(d @ along) <= half_along) & (np.abs(d @ across) <= half_across) & (points[:, 2] >= z_min)
+    return bool(inside.any())
+
+
+def _other_points(others) -> np.ndarray:
+    pts = [o.points for o in others if len(o.points)]
+    return np.vstack(pts) if pts else np.zeros((0, 3))
+
+
+def _rot(v, deg):
+    a = np.radians(deg)
+    return np.array([np.cos(a) * v[0] - np.sin(a) * v[1], np.sin(a) * v[0] + np.cos(a) * v[1]])
+
+
+def grasp_candidates(obj, ctx: ActionContext):
+    """(closing axis, centre xy, width) for every turn whose contacts are antipodal and fit the stroke."""
+    fp = obj.footprint
+    centre = fp.mean(axis=0)
+    cov = np.cov((fp - centre).T) if len(fp) > 2 else np.eye(2)
+    narrow = np.linalg.eigh(cov)[1][:, 0]
+    half_pad = ctx.gripper.finger.width / 2
+    for turn in GRASP_TURNS_DEG:
+        c = _rot(narrow, turn)
+        x = np.array([-c[1], c[0]])
+        proj = fp @ c
+        width = float(proj.max() - proj.min())
+        if width + ctx.declutter.grasp_margin_m > min(ctx.declutter.grasp_max_width_m, ctx.gripper.stroke_m):
+            continue
+        mid_c = 0.5 * (proj.max() + proj.min())
+        # Contact regions: footprint within CONTACT_BAND_M of each extreme, as x-intervals.
+        plus = _contact_interval(fp, proj >= proj.max() - CONTACT_BAND_M, x)
+        minus = _contact_interval(fp, proj <= proj.min() + CONTACT_BAND_M, x)
+        lo, hi = max(plus[0], minus[0]), min(plus[1], minus[1])
+        if hi - lo < -2 * half_pad * 0.5:  # no closing line meets both contacts under the pads
+            continue
+        yield c, c * mid_c + x * 0.5 * (lo + hi), width
+
+
+def _contact_interval(fp: np.ndarray, band: np.ndarray, x: np.ndarray) -> tuple[float, float]:
+    """(min, max) along ``x`` of the footprint vertices in a contact band."""
+    along = fp[band] @ x
+    return float(along.min()), float(along.max())
+
+
+def plan_grasp(obj, others, ctx: ActionContext) -> tuple[ActionPlan | None, str]:
+    """A checked top-down antipodal grasp of ``obj`` and its carry to the drop zone, or (None, why not)."""
+    cfg, g = ctx.declutter, ctx.gripper
+    if not np.isfinite(obj.height_m):
+        return None, f"{obj.name}: its height is unknown (no depth), a grasp cannot be placed"
+    top = obj.height_m
+    tip_z = max(top - min(cfg.grasp_depth_m, 0.7 * top), MIN_TIP_Z_M)
+    clutter = _other_points(others)
+    obstacles = obstacle_boxes(others, ctx)
+    why = f"{obj.name}: wider than the {cfg.grasp_max_width_m * 1000:.0f} mm grasp limit along every axis tried"
+    for c, centre, width in grasp_candidates(obj, ctx):
+        open_w = min(g.stroke_m, width + cfg.grasp_margin_m)
+        x = np.array([-c[1], c[0]])
+        blocked = False
+        for side in (1.0, -1.0):
+            finger_xy = centre + side * c * (open_w / 2 + g.finger.thickness / 2)
+            if _points_in_finger(clutter, finger_xy, x, c, g.finger.width / 2 + FINGER_MARGIN_M,
+                                 g.finger.thickness / 2 + FINGER_MARGIN_M, tip_z - FINGER_MARGIN_M):
+                blocked = True
+        if blocked:
+            why = f"{obj.name}: a neighbour stands where a finger must go down"
+            continue
+        T_grasp = gripper_down([centre[0], centre[1], tip_z], c, ctx)
+        T_pre = raised(T_grasp, cfg.approach_height_m + top - tip_z)
+        T_lift = raised(T_grasp, LIFT_M + top - tip_z)
+        drop_tip = [cfg.drop_zone_xy_m[0], cfg.drop_zone_xy_m[1], LIFT_M + top]
+        T_drop = gripper_down(drop_tip, c, ctx)
+        ok, why_not = reachable([T_pre, T_grasp, T_lift, T_drop], ctx, obstacles)
+        if not ok:
+            why = f"{obj.name}: grasp {why_not}"
+            continue
+        steps = [Step("gripper", "open", width_m=open_w), Step("move", "pre-grasp", T_pre),
+                 Step("move", "descend", T_grasp, linear=True), Step("gripper", "close", width_m=0.0),
+                 Step("move", "lift", T_lift, linear=True), Step("move", "carry", T_drop),
+                 Step("gripper", "release", width_m=open_w)]
+        return ActionPlan("grasp", obj.name, steps, {"width_m": width, "open_m": open_w,
+                                                     "closing_axis_xy": c.tolist(), "tip_z_m": tip_z}), ""
+    return None, why
+
+
+def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | None, str]:
+    """A checked straight push of ``obj`` away from ``target``, or (None, why not)."""
+    cfg, g = ctx.declutter, ctx.gripper
+    fp = obj.footprint
+    centre = fp.mean(axis=0)
+    away = centre - (target.footprint.mean(axis=0) if target is not None else np.zeros(2))
+    away = away / np.linalg.norm(away) if np.linalg.norm(away) > 1e-6 else np.array([1.0, 0.0])
+    top = obj.height_m if np.isfinite(obj.height_m) else cfg.push_height_m
+    tip_z = max(min(cfg.push_height_m, 0.6 * top), MIN_TIP_Z_M)
+    on_target = target is not None and intersection_area(fp, target.footprint) > 0
+    if on_target:  # it lies on the target: sweep it off above the target's top
+        if not np.isfinite(target.height_m) or target.height_m + FINGER_MARGIN_M >= top:
+            return None, f"{obj.name}: lies on the target with no room above the target's top to push it off"
+        tip_z = 0.5 * (target.height_m + FINGER_MARGIN_M + top)
+    clutter = _other_points(others)
+    obstacles = obstacle_boxes(others, ctx)
+    half_finger = g.finger.thickness  # closed: two fingers back to back along the push
+    half_x, half_y = ctx.table_size_xy[0] / 2 - TABLE_MARGIN_M, ctx.table_size_xy[1] / 2 - TABLE_MARGIN_M
+    why = f"{obj.name}: no push direction keeps it clear of the target and on the table"
+    for turn in PUSH_TURNS_DEG:
+        d = _rot(away, turn)
+        back = float(np.min((fp - centre) @ d))
+        start_xy = centre + d * (back - half_finger - PUSH_STANDOFF_M)
+        travel = cfg.push_distance_m + PUSH_STANDOFF_M
+        end_xy = start_xy + d * travel
+        moved = fp + d * cfg.push_distance_m
+        swept = convex_footprint(np.vstack([fp, moved]))
+        cleared = moved if on_target else swept  # a lid slides over the target and drops beside it
+        if target is not None and polygon_distance(cleared, target.footprint) < TARGET_CLEARANCE_M:
+            continue
+        if np.any(np.abs(moved[:, 0]) > half_x) or np.any(np.abs(moved[:, 1]) > half_y):
+            why = f"{obj.name}: a push would take it off the table"
+            continue
+        x = np.array([-d[1], d[0]])
+        if _points_in_finger(clutter, start_xy, x, d, g.finger.width / 2 + FINGER_MARGIN_M,
+                             half_finger + FINGER_MARGIN_M, tip_z - FINGER_MARGIN_M):
+            why = f"{obj.name}: a neighbour stands where the fingers must come down behind it"
+            continue
+        if target is not None and not on_target and contains(target.footprint, end_xy).any():
+            continue
+        T_start = gripper_down([start_xy[0], start_xy[1], tip_z], d, ctx)
+        T_end = gripper_down([end_xy[0], end_xy[1], tip_z], d, ctx)
+        T_above = raised(T_start, cfg.approach_height_m + top)
+        ok, why_not = reachable([T_above, T_start, T_end, raised(T_end, cfg.approach_height_m)], ctx, obstacles)
+        if not ok:
+            why = f"{obj.name}: push {why_not}"
+            continue
+        steps = [Step("gripper", "close", width_m=0.0), Step("move", "above start", T_above),
+                 Step("move", "descend", T_start, linear=True), Step("move", "sweep", T_end, linear=True),
+                 Step("move", "retract", raised(T_end, cfg.approach_height_m), linear=True)]
+        return ActionPlan("push", obj.name, steps, {"direction_xy": d.tolist(), "distance_m": cfg.push_distance_m,
+                                                    "tip_z_m": tip_z}), ""
+    return None, why
+
+
+def plan_removal(obj, others, target, ctx: ActionContext, *, prefer: str = "grasp") -> tuple[ActionPlan | None, str]:
+    """The preferred action on ``obj`` when it checks out, else the other; (None, both reasons) if neither."""
+    order = ("grasp", "push") if prefer == "grasp" else ("push", "grasp")
+    reasons = []
+    for kind in order:
+        plan, why = plan_grasp(obj, others, ctx) if kind == "grasp" else plan_push(obj, others, target, ctx)
+        if plan is not None:
+            return plan, ""
+        reasons.append(why)
+    return None, "; ".join(reasons)
