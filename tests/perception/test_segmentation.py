@@ -1,0 +1,90 @@
+"""Segmentation and the transparency heuristic on the simulated camera's top view."""
+
+import numpy as np
+import pytest
+
+from controller.declutter_devices import sim_devices
+from controller.declutter_run import move_to_top_view
+from core.errors import PerceptionError
+from perception.segmentation import fit_table_plane, segment_top_view
+from perception.transparency import assess_transparency, box_iou
+from tests.declutter_scenes import cell_with, separated_boxes, sim_config, target_box
+
+
+def top_view(cell, config):
+    with cell:
+        move_to_top_view(sim_devices(cell, config), config)
+        frame = cell.camera.capture()
+        return frame, cell.T_world_camera(), cell.camera.last_truth
+
+
+def segment(config, frame, T_world_camera, truth, **kw):
+    mask = truth.instance == truth.object_names.index("target") + 1
+    return segment_top_view(frame.depth, frame.colour, config.camera.intrinsics.K(), frame.depth_scale, T_world_camera,
+                            mask, config.declutter, depth_min_m=config.camera.depth_min_m,
+                            depth_max_m=config.camera.depth_max_m, **kw), mask
+
+
+@pytest.fixture(scope="module")
+def separated():
+    config = sim_config()
+    cell = cell_with(config, *separated_boxes())
+    return (config, cell) + top_view(cell, config)
+
+
+def test_well_separated_objects_match_the_true_masks(separated):
+    config, cell, frame, T_wc, truth = separated
+    seg, _ = segment(config, frame, T_wc, truth)
+    assert abs(seg.plane.normal[2]) > 0.999 and abs(seg.plane.offset) < 0.003
+    valid = frame.depth > 0
+    names = []
+    for obs in seg.all_objects:
+        mine = np.zeros(frame.depth.shape, bool)
+        mine[obs.pixels[:, 0], obs.pixels[:, 1]] = True
+        ids, counts = np.unique(truth.instance[mine], return_counts=True)
+        best = int(ids[np.argmax(counts)])
+        name = truth.object_names[best - 1]
+        truth_mask = (truth.instance == best) & valid
+        iou = (mine & truth_mask).sum() / (mine | truth_mask).sum()
+        assert iou >= 0.9, (name, iou)
+        true_top = cell.world.object(name).world_bounds()[1][2]
+        assert obs.height_m == pytest.approx(true_top, abs=0.006), name
+        names.append(name)
+    assert sorted(names) == ["b1", "b2", "b3", "target"]
+
+
+def test_instance_mask_replaces_clustering(separated):
+    config, cell, frame, T_wc, truth = separated
+    seg, _ = segment(config, frame, T_wc, truth, instance_mask=truth.instance * (truth.instance > 1))
+    assert len(seg.objects) == 3
+
+
+def test_footprint_and_box_of_a_known_box(separated):
+    config, cell, frame, T_wc, truth = separated
+    seg, _ = segment(config, frame, T_wc, truth)
+    b3 = min(seg.objects, key=lambda o: np.linalg.norm(o.centroid[:2] - [0.02, -0.17]))
+    assert b3.obb_centre[:2] == pytest.approx([0.02, -0.17], abs=0.006)
+    assert sorted(2 * b3.obb_half_extents[:2]) == pytest.approx([0.04, 0.04], abs=0.008)
+
+
+def test_transparency_of_an_opaque_and_a_transparent_target():
+    config = sim_config()
+    results = {}
+    for material in ("opaque", "transparent"):
+        cell = cell_with(config, target_box(material=material))
+        frame, T_wc, truth = top_view(cell, config)
+        mask = truth.instance == truth.object_names.index("target") + 1
+        results[material] = assess_transparency(mask, frame.depth, config.declutter.transparency_iou_threshold)
+        seg, _ = segment(config, frame, T_wc, truth)
+        assert seg.target is not None and seg.target.has_depth == (material == "opaque")
+    # grazing sides lose some depth: high, not perfect
+    assert not results["opaque"].transparent and results["opaque"].iou > 0.75
+    assert results["transparent"].transparent and results["transparent"].iou == 0.0
+
+
+def test_bad_input_names_the_problem():
+    with pytest.raises(PerceptionError, match="table plane needs"):
+        fit_table_plane(np.zeros((2, 3)), threshold_m=0.005, iterations=10)
+    with pytest.raises(PerceptionError, match="empty"):
+        assess_transparency(np.zeros((4, 4), bool), np.zeros((4, 4)), 0.5)
+    assert box_iou((0, 0, 9, 9), (0, 0, 9, 4)) == pytest.approx(0.5)
