@@ -240,9 +240,11 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
         d = _rot(away, turn)
         back = float(np.min((fp - centre) @ d))
         start_xy = centre + d * (back - half_finger - PUSH_STANDOFF_M)
-        travel = cfg.push_distance_m + PUSH_STANDOFF_M
-        end_xy = start_xy + d * travel
-        moved = fp + d * cfg.push_distance_m
+        distance = cfg.push_distance_m
+        if on_target:  # far enough that it comes off the target's far side
+            distance = max(distance, float(np.max(target.footprint @ d) - np.min(fp @ d)) + 2 * TARGET_CLEARANCE_M)
+        end_xy = start_xy + d * (distance + PUSH_STANDOFF_M)
+        moved = fp + d * distance
         swept = convex_footprint(np.vstack([fp, moved]))
         cleared = moved if on_target else swept  # a lid slides over the target and drops beside it
         if target is not None and polygon_distance(cleared, target.footprint) < TARGET_CLEARANCE_M:
@@ -267,7 +269,7 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
         steps = [Step("gripper", "close", width_m=0.0), Step("move", "above start", T_above),
                  Step("move", "descend", T_start, linear=True), Step("move", "sweep", T_end, linear=True),
                  Step("move", "retract", raised(T_end, cfg.approach_height_m), linear=True)]
-        return ActionPlan("push", obj.name, steps, {"direction_xy": d.tolist(), "distance_m": cfg.push_distance_m,
+        return ActionPlan("push", obj.name, steps, {"direction_xy": d.tolist(), "distance_m": distance,
                                                     "tip_z_m": tip_z}), ""
     return None, why
 
