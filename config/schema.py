@@ -354,7 +354,8 @@ class DeclutterConfig(Section):
     and at (world). Segmentation: RANSAC table plane within ``plane_threshold_m``;
     points higher than ``min_height_m`` above it are clustered (neighbours within
     ``cluster_radius_m`` and ``colour_tolerance`` in chromaticity), clusters under
-    ``min_cluster_points`` dropped. Graph: proximity edges under ``finger_clearance_m``,
+    ``min_cluster_points`` dropped; ``min_unseen_pixels`` of foreign colour without depth make
+    an object of unknown height (transparent). Graph: proximity edges under ``finger_clearance_m``,
     overlap edges when footprints share ``min_overlap_area_m2`` and one top is
     ``overlap_height_margin_m`` higher. Actions: a grasp when the object's width along
     the closing axis plus ``grasp_margin_m`` fits ``grasp_max_width_m``; a push of
@@ -372,6 +373,7 @@ class DeclutterConfig(Section):
     colour_tolerance: PositiveFloat = 0.05
     min_cluster_points: Annotated[int, Field(ge=1)] = 40
     min_target_pixels: Annotated[int, Field(ge=1)] = 5
+    min_unseen_pixels: Annotated[int, Field(ge=1)] = 150
     transparency_iou_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.5
     finger_clearance_m: PositiveFloat = 0.02
     min_overlap_area_m2: PositiveFloat = 2e-5

@@ -6,7 +6,8 @@ action that would remove them (``grasp``, ``push`` or ``none`` when neither is
 possible). Edges i -> j say i is in j's way:
 - overlap: i's footprint and j's share at least ``min_overlap_area_m2`` and i's top is
   ``overlap_height_margin_m`` higher (i rests or leans on j); a target of unknown
-  height (transparent) is taken to lie under anything over its footprint;
+  height (transparent) is taken to lie under anything over its footprint; another
+  object of unknown height gets no overlap edge (which one is higher is not known);
 - proximity: i's footprint is closer to j's than ``finger_clearance_m`` (both ways);
 - an object seen covering the target in the image (``covers_target``) gets an overlap
   edge into it, so a target mostly hidden under a lid is still freed.
@@ -83,7 +84,8 @@ def build_graph(objects: Iterable, config: DeclutterConfig, actions: dict[str, s
 
 def _relations(a, b, config: DeclutterConfig):
     fa, fb = np.asarray(a.footprint), np.asarray(b.footprint)
-    if intersection_area(fa, fb) >= config.min_overlap_area_m2:
+    unknown = [o for o in (a, b) if np.isnan(o.height_m) and not o.is_target]
+    if not unknown and intersection_area(fa, fb) >= config.min_overlap_area_m2:
         ha, hb = a.height_m, b.height_m
         margin = config.overlap_height_margin_m
         if (np.isnan(hb) and not np.isnan(ha)) or ha > hb + margin:

@@ -11,7 +11,8 @@ From one RGB-D frame, its camera pose ``T_world_camera`` and a target mask:
    box, height above the table and convex footprint; an object whose pixels ring the
    target's mask and lie nearer the camera covers the target (``covers_target``).
 A target with too little depth (transparent) is placed from its mask instead: its
-pixels' rays meet the table plane there, and its height stays unknown (NaN).
+pixels' rays meet the table plane there, and its height stays unknown (NaN). Other
+objects without depth are found the same way (``unseen_objects``).
 """
 
 from dataclasses import dataclass, field
@@ -212,8 +213,46 @@ def segment_top_view(depth: np.ndarray, colour: np.ndarray, K: np.ndarray, depth
     for k, lab in enumerate(keep):
         sel = labels == lab
         seg.objects.append(describe(f"object_{k + 1}", world[rest][sel], pix[rest][sel], plane))
+    seg.objects.extend(unseen_objects(depth, colour, target_mask, seg, world[plane_inliers(world, plane, config)],
+                                      K, T_world_camera, config))
     _mark_occluders(seg, target_mask, pts[:, 2], pix, in_target)
     return seg
+
+
+def plane_inliers(world: np.ndarray, plane: TablePlane, config: DeclutterConfig) -> np.ndarray:
+    return np.abs(plane.height(world)) < config.plane_threshold_m
+
+
+def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, K, T_world_camera,
+                   config: DeclutterConfig) -> list[ObjectObservation]:
+    """Objects without depth (transparent): pixels with no depth over the seen table whose colour is not
+    that of the nearest object with depth (a grazing side or a specular patch keeps its object's colour;
+    a transparent object shows the scene behind it, tinted)."""
+    from scipy import ndimage
+
+    if not seg.all_objects or len(table_points) < 3:
+        return []
+    seen = np.zeros(depth.shape, bool)
+    for obs in seg.all_objects:
+        if obs.has_depth:
+            seen[obs.pixels[:, 0], obs.pixels[:, 1]] = True
+    chroma = colour.astype(float) / np.maximum(colour.astype(float).sum(axis=-1, keepdims=True), 1.0)
+    _, (ri, ci) = ndimage.distance_transform_edt(~seen, return_indices=True)
+    foreign = np.abs(chroma - chroma[ri, ci]).max(axis=-1) > config.colour_tolerance
+    candidates = (depth == 0) & foreign & ~target_mask
+    labels, n = ndimage.label(candidates)
+    lo, hi = table_points[:, :2].min(axis=0), table_points[:, :2].max(axis=0)
+    found = []
+    for k in range(1, n + 1):
+        pixels = np.argwhere(labels == k)
+        if len(pixels) < config.min_unseen_pixels:
+            continue
+        on_plane = _rays_on_plane(pixels.astype(float), K, T_world_camera, seg.plane)
+        if np.mean(np.all((on_plane[:, :2] >= lo) & (on_plane[:, :2] <= hi), axis=1)) < 0.9:
+            continue  # beyond the table: background
+        found.append(describe(f"unseen_{len(found) + 1}", on_plane, pixels, seg.plane, has_depth=False,
+                              height_m=float("nan")))
+    return found
 
 
 def _mark_occluders(seg: Segmentation, target_mask: np.ndarray, z_cam: np.ndarray, pix: np.ndarray,
@@ -230,6 +269,9 @@ def _mark_occluders(seg: Segmentation, target_mask: np.ndarray, z_cam: np.ndarra
     for obs in seg.objects:
         on_ring = ring[obs.pixels[:, 0], obs.pixels[:, 1]]
         if np.count_nonzero(on_ring) >= OCCLUSION_MIN_PX:
+            if not obs.has_depth:  # no depth to compare: what rings the target may lie over it
+                obs.covers_target = True
+                continue
             z = depth_at[obs.pixels[on_ring, 0], obs.pixels[on_ring, 1]]
             obs.covers_target = bool(np.nanmedian(z) < target_z)
 

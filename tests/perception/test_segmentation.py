@@ -9,6 +9,7 @@ from core.errors import PerceptionError
 from perception.segmentation import fit_table_plane, segment_top_view
 from perception.transparency import assess_transparency, box_iou
 from tests.declutter_scenes import cell_with, separated_boxes, sim_config, target_box
+from tests.sim_helpers import box_object
 
 
 def top_view(cell, config):
@@ -88,3 +89,15 @@ def test_bad_input_names_the_problem():
     with pytest.raises(PerceptionError, match="empty"):
         assess_transparency(np.zeros((4, 4), bool), np.zeros((4, 4)), 0.5)
     assert box_iou((0, 0, 9, 9), (0, 0, 9, 4)) == pytest.approx(0.5)
+
+
+def test_a_transparent_object_is_found_without_depth():
+    config = sim_config()
+    glass = box_object("glass", (0.05, 0.05, 0.08), (0.13, 0.02), material="transparent", colour=(0.9, 0.9, 0.9))
+    cell = cell_with(config, target_box(), glass)
+    frame, T_wc, truth = top_view(cell, config)
+    seg, _ = segment(config, frame, T_wc, truth)
+    unseen = [o for o in seg.objects if not o.has_depth]
+    assert len(unseen) == 1 and np.isnan(unseen[0].height_m)
+    assert unseen[0].footprint.mean(axis=0) == pytest.approx([0.13, 0.02], abs=0.02)
+    assert len(seg.objects) == 1  # nothing else: the glass has no depth, the target is the target
