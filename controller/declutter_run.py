@@ -139,21 +139,33 @@ class _Round:
     def failed_kinds(self, footprint: np.ndarray) -> list[str]:
         return [rec.kind for fp, rec in self.history if _same_place(fp, footprint)]
 
-    def choose(self, seg: Segmentation, graph, order: list[str]):
-        """The first object in ``order`` that may go now and has a checked action: (plan, obs)."""
+    def check(self, seg: Segmentation, graph, order: list[str]) -> dict:
+        """A checked action (or the reason there is none) for every object in ``order``; the graph's
+        nodes and edges get the action kind (``grasp``, ``push``, ``none``)."""
         by_name = {o.name: o for o in seg.all_objects}
-        reasons = []
-        ctx = self.context()
+        ctx, checked = self.context(), {}
         for name in order:
-            if lying_on(graph, name):  # something still lies on it: that goes first
-                continue
             obj = by_name[name]
             tried = self.failed_kinds(obj.footprint)
             prefer = "push" if tried and tried[-1] == "grasp" else "grasp"
             others = [o for o in seg.all_objects if o.name != name]
-            plan, why = plan_removal(obj, others, seg.target, ctx, prefer=prefer)
+            checked[name] = plan_removal(obj, others, seg.target, ctx, prefer=prefer)
+            kind = checked[name][0].kind if checked[name][0] is not None else "none"
+            graph.nodes[name]["action"] = kind
+            for succ in graph.successors(name):
+                graph.edges[name, succ]["action"] = kind
+        return checked
+
+    def choose(self, seg: Segmentation, graph, order: list[str], checked: dict):
+        """The first object in ``order`` that may go now and has a checked action: (plan, obs)."""
+        by_name = {o.name: o for o in seg.all_objects}
+        reasons = []
+        for name in order:
+            if lying_on(graph, name):  # something still lies on it: that goes first
+                continue
+            plan, why = checked[name]
             if plan is not None:
-                return plan, obj
+                return plan, by_name[name]
             reasons.append(why)
         raise _Ended(Outcome.CANNOT_REMOVE, "no blocking object can be grasped or pushed: " + "; ".join(reasons))
 
@@ -164,6 +176,7 @@ class _Round:
         _check_target(seg, mask, self.selector, first=index == 0)
         graph = build_graph(seg.all_objects, self.config.declutter)
         order = self.order(graph)
+        self.checked = self.check(seg, graph, order)
         return frame, T_world_camera, mask, seg, graph, order
 
 
@@ -216,7 +229,7 @@ def _declutter_loop(rnd: _Round, result: DeclutterResult) -> None:
         if len(result.actions) >= config.declutter.action_budget:
             raise _Ended(Outcome.BUDGET_EXHAUSTED, f"{len(result.actions)} actions (the budget) did not free the "
                                                    f"target; still in the way: {', '.join(order)}")
-        plan, obj = rnd.choose(seg, graph, order)
+        plan, obj = rnd.choose(seg, graph, order, rnd.checked)
         record = execute(plan, devices, len(result.actions) + 1)
         result.actions.append(record)
         rnd.history.append((obj.footprint, record))

@@ -226,11 +226,14 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
     away = away / np.linalg.norm(away) if np.linalg.norm(away) > 1e-6 else np.array([1.0, 0.0])
     top = obj.height_m if np.isfinite(obj.height_m) else cfg.push_height_m
     tip_z = max(min(cfg.push_height_m, 0.6 * top), MIN_TIP_Z_M)
-    on_target = target is not None and intersection_area(fp, target.footprint) > 0
+    # On the target: over its footprint, or seen covering it (the target's seen footprint may be a sliver).
+    on_target = target is not None and (getattr(obj, "covers_target", False)
+                                        or intersection_area(fp, target.footprint) > 0)
     if on_target:  # it lies on the target: sweep it off above the target's top
-        if not np.isfinite(target.height_m) or target.height_m + FINGER_MARGIN_M >= top:
-            return None, f"{obj.name}: lies on the target with no room above the target's top to push it off"
-        tip_z = 0.5 * (target.height_m + FINGER_MARGIN_M + top)
+        if not np.isfinite(target.height_m) or target.height_m + 2 * FINGER_MARGIN_M > top:
+            return None, (f"{obj.name}: lies on the target with no room above the target's top to push it off "
+                          f"(needs {2 * FINGER_MARGIN_M * 1000:.0f} mm above it)")
+        tip_z = target.height_m + FINGER_MARGIN_M
     clutter = _other_points(others)
     obstacles = obstacle_boxes(others, ctx)
     half_finger = g.finger.thickness  # closed: two fingers back to back along the push
@@ -246,8 +249,7 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
         end_xy = start_xy + d * (distance + PUSH_STANDOFF_M)
         moved = fp + d * distance
         swept = convex_footprint(np.vstack([fp, moved]))
-        cleared = moved if on_target else swept  # a lid slides over the target and drops beside it
-        if target is not None and polygon_distance(cleared, target.footprint) < TARGET_CLEARANCE_M:
+        if target is not None and not _moves_clear(fp, moved, swept, target.footprint, on_target):
             continue
         if np.any(np.abs(moved[:, 0]) > half_x) or np.any(np.abs(moved[:, 1]) > half_y):
             why = f"{obj.name}: a push would take it off the table"
@@ -272,6 +274,17 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
         return ActionPlan("push", obj.name, steps, {"direction_xy": d.tolist(), "distance_m": distance,
                                                     "tip_z_m": tip_z}), ""
     return None, why
+
+
+def _moves_clear(fp, moved, swept, target_fp, on_target: bool) -> bool:
+    """The pushed object ends ``TARGET_CLEARANCE_M`` from the target and never comes closer on the way
+    (a lid slides over the target's top and drops beside it: only its end counts)."""
+    if polygon_distance(moved, target_fp) < TARGET_CLEARANCE_M:
+        return False
+    if on_target:
+        return True
+    now = polygon_distance(fp, target_fp)
+    return polygon_distance(swept, target_fp) >= min(now, TARGET_CLEARANCE_M) - 1e-4
 
 
 def plan_removal(obj, others, target, ctx: ActionContext, *, prefer: str = "grasp") -> tuple[ActionPlan | None, str]:
