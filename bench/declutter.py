@@ -10,7 +10,11 @@ fresh copy of the same scene, with the baseline "largest removable object first"
   ground-truth graph and at least 90 % of its top-view pixels are visible
   (ray-cast against the whole world vs the target alone);
 - ``target_disturbed_m``: how far the target's pose moved (translation, m).
-``actions_over_minimum`` per scene is (actions - minimum) / max(minimum, 1).
+``actions_over_minimum`` per scene is (actions - minimum) / max(minimum, 1). Besides the
+issue's summary keys: ``minimum_mean``; ``first_plan_actions_mean`` (the plan from the
+first perceived view); ``baseline_symbolic_actions_mean`` (largest-first on the true
+graph); ``plan_on_truth_over_minimum_max`` (our planner on the true graph against the
+brute-force minimum: 0 means minimal in every scene).
 """
 
 import argparse
@@ -28,7 +32,7 @@ from controller.declutter_run import move_to_top_view, run_declutter
 from core.polygons import convex_footprint
 from core.transforms import apply
 from perception.declutter_graph import (GraphObject, blockers, brute_force_minimum, build_graph,
-                                        largest_first_removals)
+                                        largest_first_removals, plan_removals)
 from sim_fakes.world import SimCell, World
 
 VISIBLE_FRACTION = 0.9
@@ -83,7 +87,7 @@ def bench_scene(config, seed: int, out_root: Path) -> dict:
     gt = truth_graph(cell.world, config)
     minimum = brute_force_minimum(gt)
     row = {"seed": seed, "objects": len(cell.world.objects) - 1, "minimum": minimum,
-           "baseline_symbolic": len(largest_first_removals(gt)),
+           "plan_on_truth": len(plan_removals(gt)), "baseline_symbolic": len(largest_first_removals(gt)),
            "ours": run_scene(config, seed, "graph", out_root / f"seed{seed}_graph"),
            "baseline": run_scene(config, seed, "largest_first", out_root / f"seed{seed}_baseline")}
     m = max(minimum or 0, 1)
@@ -101,6 +105,7 @@ def summarise(rows: list[dict]) -> dict:
             "time_mean_s": mean("wall_s"),
             "minimum_mean": float(np.mean([r["minimum"] or 0 for r in rows])),
             "first_plan_actions_mean": mean("first_plan"),
+            "plan_on_truth_over_minimum_max": float(max(r["plan_on_truth"] - (r["minimum"] or 0) for r in rows)),
             "baseline_symbolic_actions_mean": float(np.mean([r["baseline_symbolic"] for r in rows]))}
 
 

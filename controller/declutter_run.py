@@ -20,7 +20,7 @@ from config.schema import CellConfig
 from controller import declutter_files as files
 from controller.declutter_devices import DeclutterDevices
 from controller.declutter_execute import ActionRecord, execute
-from core.errors import CellError, DeviceError, PerceptionError, PlanningError, SafetyStop
+from core.errors import CellError, ConfigError
 from core.polygons import intersection_area, polygon_area
 from core.transforms import invert, look_at
 from perception.declutter_graph import build_graph, graph_to_json, largest_first_removals, lying_on, plan_removals
@@ -29,6 +29,7 @@ from perception.target_selector import TargetSelector, make_target_selector
 from perception.transparency import assess_transparency
 from planning.declutter_actions import ActionContext, plan_removal
 
+POLICIES = ("graph", "largest_first")
 SAME_OBJECT_OVERLAP = 0.5  # footprint overlap (of the smaller) that says "the object acted on is still there"
 
 
@@ -124,6 +125,8 @@ class _Round:
         self.devices, self.config, self.out, self.policy = devices, config, out_dir, policy
         self.history: list[tuple[np.ndarray, ActionRecord]] = []
         self.views = 0
+        self.selector: TargetSelector | None = None
+        self.checked: dict = {}
 
     def context(self) -> ActionContext:
         c = self.config
@@ -183,6 +186,8 @@ class _Round:
 def run_declutter(devices: DeclutterDevices, config: CellConfig, out_dir, *, policy: str = "graph",
                   selector: TargetSelector | None = None) -> DeclutterResult:
     """Free the target (see the module docstring); writes graph, plan and views under ``out_dir``."""
+    if policy not in POLICIES:
+        raise ConfigError(f"policy={policy!r}: choose one of {POLICIES}")
     t0 = time.monotonic()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -193,10 +198,7 @@ def run_declutter(devices: DeclutterDevices, config: CellConfig, out_dir, *, pol
         _declutter_loop(rnd, result)
     except _Ended as end:
         result.outcome, result.reason = end.outcome, end.reason
-    except (SafetyStop, DeviceError) as exc:
-        devices.hold()
-        result.outcome, result.reason = Outcome.HELD, f"{type(exc).__name__}: {exc}".splitlines()[0]
-    except (PerceptionError, PlanningError, CellError) as exc:
+    except CellError as exc:  # safety stop, device fault, unusable perception: hold the cell
         devices.hold()
         result.outcome, result.reason = Outcome.HELD, f"{type(exc).__name__}: {exc}".splitlines()[0]
     except Exception as exc:  # noqa: BLE001 - a supervisor phase ends with a reason, never a traceback
