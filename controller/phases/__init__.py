@@ -1,1 +1,2 @@
-"""The cycle's phases, one module each; wiring only (the algorithms live in perception/ and planning/)."""
+"""The supervisor's phases, one module each, wiring only (the algorithms live in perception/, planning/ and
+calibration/): ``enter(ctx)``, ``run(ctx) -> summary dict``, ``exit(ctx)``."""
