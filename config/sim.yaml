@@ -62,7 +62,9 @@ camera:
   # range starts at 0.25 m: views from the 0.55 m hemisphere put object tops 0.3-0.5 m
   # from the camera, inside NFOV's 0.5 m blind zone.
   depth_mode: wfov_2x2binned
-  intrinsics: {width: 512, height: 512, fx: 252.4, fy: 252.5, cx: 257.3, cy: 258.8}
+  # Brown-Conrady k1, k2, p1, p2, k3 of a wide-angle lens (the sim renders through it).
+  intrinsics: {width: 512, height: 512, fx: 252.4, fy: 252.5, cx: 257.3, cy: 258.8,
+               distortion: [0.08, -0.04, 0.0004, -0.0003, 0.006]}
   depth_scale: 1000.0
   depth_min_m: 0.25
   depth_max_m: 2.88

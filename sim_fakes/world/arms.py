@@ -5,6 +5,13 @@ A blocking move plans a time-optimal Ruckig trajectory, advances the simulated
 clock by its duration and lands on the target; a streamed setpoint must be
 reachable within one period at the velocity limit. Anything beyond the joint
 limits is refused with ``SafetyStop`` before the model moves.
+
+With a contact model attached (``attach_contact``, done by ``SimCell``) every
+blocking-move step (at most ``check_step_rad`` of joint travel apart) and every
+servo step checks the arm's bodies against the world: contact above the arm's
+stop force, or self-collision, halts the arm where it is, puts it in
+``PROTECTIVE_STOP`` (a UR protective stop, a Panda reflex) and raises
+``SafetyStop``. Lighter contact is allowed; its force is kept in ``last_contact``.
 """
 
 import numpy as np
@@ -15,6 +22,7 @@ from drivers.interfaces import Arm, Health, JointState, SafetyState, ToolPose
 from planning.kinematics import RobotModel
 from planning.trajectories import MotionLimits, plan_joint_trajectory
 from sim_fakes.world.clock import SimClock
+from sim_fakes.world.contact import ArmContact, ContactState
 
 SERVO_SLACK = 1.05  # streamed steps may exceed dq_max * dt by 5 %: the setpoint grid is discrete
 
@@ -30,6 +38,16 @@ class SimArm(Arm):
         self._q = self._checked(q_home, "q_home")
         self._dq = np.zeros(self.n_dof)
         self._safety = SafetyState.NORMAL
+        self.contact: ArmContact | None = None
+        self.stop_force_n, self.stop_name, self.check_step_rad = np.inf, "protective stop", 0.01
+        self.last_contact = ContactState()
+        self.after_step: list = []  # callbacks after every model step (a grasped object follows the gripper)
+        self.stop_reason = ""
+
+    def attach_contact(self, contact: ArmContact, stop_force_n: float, stop_name: str, check_step_rad: float) -> None:
+        """Check the world on every step; contact above ``stop_force_n`` (N) stops the arm (``stop_name``)."""
+        self.contact, self.stop_force_n, self.stop_name = contact, float(stop_force_n), stop_name
+        self.check_step_rad = float(check_step_rad)
 
     def _connect(self) -> None:
         pass
@@ -77,9 +95,34 @@ class SimArm(Arm):
         trajectory = plan_joint_trajectory(self._q, target, limits)
         if trajectory.duration > timeout_s:
             raise DeviceTimeout(f"{self.name}: the move takes {trajectory.duration:.2f} s, over timeout_s={timeout_s}")
-        self.clock.advance(trajectory.duration)
-        self._q, self._dq = target, np.zeros(self.n_dof)
+        steps = 1 if self.contact is None else max(1, int(np.ceil(2 * np.abs(target - self._q).max() / self.check_step_rad)))
+        t_prev = 0.0
+        for t in np.linspace(0.0, trajectory.duration, steps + 1)[1:]:
+            q = target if t >= trajectory.duration else np.asarray(trajectory.sample(t)[0], float)
+            self.clock.advance(t - t_prev)
+            t_prev = t
+            self._step_to(q, np.zeros(self.n_dof))
         return self.joint_state()
+
+    def _step_to(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """Put the model at ``q``, let attached things follow, then judge contact there."""
+        self._q, self._dq = q, dq
+        for callback in self.after_step:
+            callback()
+        if self.contact is None:
+            return
+        self.last_contact = state = self.contact.evaluate(q)
+        worst = state.worst()
+        if state.self_collision or (worst is not None and worst.force_n > self.stop_force_n):
+            what = "self-collision" if worst is None or worst.force_n <= self.stop_force_n else (
+                f"{worst.body} pressed {worst.object} with {worst.force_n:.1f} N ({worst.depth_m * 1000:.1f} mm deep)")
+            self._safety, self._dq = SafetyState.PROTECTIVE_STOP, np.zeros(self.n_dof)
+            self.stop_reason = f"{self.name}: {self.stop_name}: {what}, above the {self.stop_force_n:.0f} N limit"
+            raise SafetyStop(self.stop_reason + "; move away from the contact and recover")
+
+    def contact_force_base(self) -> np.ndarray:
+        """The summed contact force on the arm (N, its base frame) at the last checked step."""
+        return self.contact.T_world_base[:3, :3].T @ self.last_contact.force_world if self.contact else np.zeros(3)
 
     def move_pose(self, T_base_tool, *, linear: bool = False, speed_scale: float = 0.5,
                   timeout_s: float = 30.0) -> JointState:
@@ -99,9 +142,8 @@ class SimArm(Arm):
             j = int(np.argmax(step / allowed))
             raise SafetyStop(f"{self.name}: servo step on joint {j} is {step[j]:.5f} rad in {self.servo_dt_s} s, "
                              f"over the velocity limit ({allowed[j]:.5f} rad per period); stream smaller steps")
-        self._dq = (target - self._q) / self.servo_dt_s
-        self._q = target
         self.clock.advance(self.servo_dt_s)
+        self._step_to(target, (target - self._q) / self.servo_dt_s)
 
     def stop(self) -> None:
         self.require_connected()
@@ -115,4 +157,4 @@ class SimArm(Arm):
         self._safety, self._dq = SafetyState.PROTECTIVE_STOP, np.zeros(self.n_dof)
 
     def recover(self) -> None:
-        self._safety = SafetyState.NORMAL
+        self._safety, self.stop_reason = SafetyState.NORMAL, ""

@@ -32,6 +32,7 @@ class SimObject:
     T_world_object: np.ndarray
     relation: str = ""  # e.g. "resting_on:target", "leaning_on:target"
     _sdf_scenes: list = field(default_factory=list, repr=False)
+    _bounds: tuple | None = field(default=None, repr=False)
 
     def sdf_scenes(self) -> list:
         """One RaycastingScene per part (object frame): a union's SDF is the min over parts."""
@@ -49,10 +50,25 @@ class SimObject:
         sdf = [s.compute_signed_distance(query).numpy() for s in self.sdf_scenes()]
         return np.min(sdf, axis=0).astype(np.float64)
 
+    def surface_normals(self, points_world: np.ndarray) -> np.ndarray:
+        """Outward unit normals (world) of the surface nearest each point, on the part nearest it."""
+        local = apply(invert(self.T_world_object), points_world).astype(np.float32)
+        query = o3d.core.Tensor(local)
+        best, normals = np.full(len(local), np.inf), np.zeros((len(local), 3))
+        for scene in self.sdf_scenes():
+            d = scene.compute_signed_distance(query).numpy()
+            n = scene.compute_closest_points(query)["primitive_normals"].numpy()
+            better = d < best
+            best[better], normals[better] = d[better], n[better]
+        return normals @ self.T_world_object[:3, :3].T
+
     def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned bounds (m) of the posed object in the world frame."""
-        verts = np.vstack([apply(self.T_world_object, p.vertices) for p in self.shape.parts])
-        return verts.min(axis=0), verts.max(axis=0)
+        """Axis-aligned bounds (m) of the posed object in the world frame (cached per pose)."""
+        key = self.T_world_object.tobytes()
+        if self._bounds is None or self._bounds[0] != key:
+            verts = np.vstack([apply(self.T_world_object, p.vertices) for p in self.shape.parts])
+            self._bounds = (key, verts.min(axis=0), verts.max(axis=0))
+        return self._bounds[1], self._bounds[2]
 
     def world_parts(self) -> list[Part]:
         return [Part(apply(self.T_world_object, p.vertices), p.triangles, p.name) for p in self.shape.parts]
@@ -128,14 +144,17 @@ class World:
                 owner.append(index)
         return scene, np.array(owner, dtype=np.int64)
 
-    def signed_distance(self, points_world: np.ndarray, *, skip: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    def signed_distance(self, points_world: np.ndarray, *, skip: tuple[str, ...] = (),
+                        max_distance_m: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
         """Signed distance (m) to the nearest object and that object's index (-1: none).
 
         Objects whose bounds lie farther than the current best distance are
-        skipped, which keeps finger queries cheap in dense clutter.
+        skipped, which keeps finger queries cheap in dense clutter. With
+        ``max_distance_m`` (e.g. 0 for penetration only) points farther than that
+        from every object's bounds read ``inf`` and cost nothing.
         """
         points_world = np.atleast_2d(points_world)
-        best = np.full(len(points_world), np.inf)
+        best = np.full(len(points_world), np.inf if np.isinf(max_distance_m) else max_distance_m + 1e-9)
         owner = np.full(len(points_world), -1)
         for index, obj in enumerate(self.objects):
             if obj.name in skip:
@@ -149,4 +168,5 @@ class World:
             sel = np.flatnonzero(near)[d < best[near]]
             best[sel] = d[d < best[near]]
             owner[sel] = index
+        best[owner < 0] = np.inf
         return best, owner
