@@ -338,7 +338,7 @@ class ContactModel(Section):
     pad_stiffness_n_per_m: PositiveFloat = 8000.0  # a finger pad's compliance (whole pad)
     table_friction: Annotated[float, Field(gt=0)] = 0.4  # object on table
     pad_friction: Annotated[float, Field(gt=0)] = 0.8  # silicone pad on object
-    object_density_kg_m3: PositiveFloat = 500.0  # of each part's solid volume
+    object_density_kg_m3: PositiveFloat = 1000.0  # of each part's solid volume (filled containers: water)
     check_step_rad: PositiveFloat = 0.01  # blocking moves are contact-checked at this joint step
 
 

@@ -9,6 +9,8 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import ConvexHull
 
+from sim_fakes.world import SceneTruth
+
 
 TOPVIEW_RES_M = 0.002  # height-map cell for the top view
 
@@ -25,19 +27,18 @@ def write_cloud(path: Path, points: np.ndarray, colours: np.ndarray | None = Non
 
 def scene_record(snap) -> dict:
     cell = snap.cell
-    objects = []
-    for obj in cell.world.objects:
-        objects.append({
-            "name": obj.name, "role": obj.role, "category": obj.shape.category, "material": obj.material,
-            "relation": obj.relation, "params": obj.shape.params, "scale": np.asarray(obj.shape.scale).tolist(),
-            "colour_rgb": np.round(obj.colour, 4).tolist(), "T_world_object": obj.T_world_object.tolist(),
-        })
+    truth = SceneTruth(cell)  # ground truth recorded next to what the cell saw; never planned with
+    objects = truth.objects_record()
     intr = cell.camera.intrinsics()
     return {
         "seed": cell.seed, "config": cell.config.name, "frame": "world (table centre, z up)", "units": "m, rad",
         "objects": objects,
         "camera": {"T_world_camera": snap.T_world_camera.tolist(), "intrinsics": intr.model_dump(),
                    "depth_scale": snap.frame.depth_scale, "t_ns": snap.frame.t_ns},
+        "true_geometry_offsets": truth.geometry_record(),
+        "target_estimate": None if snap.target is None else {
+            "lo": snap.target.lo.tolist(), "hi": snap.target.hi.tolist(), "axis_xy": snap.target.axis_xy.tolist(),
+            "radius_m": snap.target.radius_m, "points": len(snap.target.points)},
         "touch": snap.touch,
         "contacts": [{"sensor": c.sensor, "taxels": c.taxels.tolist(), "forces_n": np.round(c.forces_n, 4).tolist()}
                      for c in snap.contacts],
@@ -61,7 +62,7 @@ def write_topview(snap, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    world = snap.cell.world
+    world = SceneTruth(snap.cell).world
     region = snap.cell.config.simulation.placement_region
     height, ids, extent = height_map(world, np.array(region.min[:2]) - 0.05, np.array(region.max[:2]) + 0.05)
     colours = np.array([o.colour for o in world.objects])

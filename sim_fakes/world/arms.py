@@ -24,6 +24,8 @@ from planning.trajectories import MotionLimits, plan_joint_trajectory
 from sim_fakes.world.clock import SimClock
 from sim_fakes.world.contact import ArmContact, ContactState
 
+LINE_STEP_M = 0.003  # a linear move is checked every 3 mm of tool travel
+LINE_SPEED_M_S = 0.25  # tool speed of a linear move at speed_scale 1
 SERVO_SLACK = 1.05  # streamed steps may exceed dq_max * dt by 5 %: the setpoint grid is discrete
 
 
@@ -127,11 +129,36 @@ class SimArm(Arm):
     def move_pose(self, T_base_tool, *, linear: bool = False, speed_scale: float = 0.5,
                   timeout_s: float = 30.0) -> JointState:
         self._require_motion_allowed()
-        solution = self.model.ik(np.asarray(T_base_tool, float), q_seed=self._q)
+        T_goal = np.asarray(T_base_tool, float)
+        solution = self._ik(T_goal, self._q)
+        if linear and self.contact is not None:
+            return self._move_line(T_goal, solution.q, speed_scale, timeout_s)
+        return self.move_joints(solution.q, speed_scale=speed_scale, timeout_s=timeout_s)
+
+    def _ik(self, T_base_tool: np.ndarray, q_seed, n_seeds: int = 8):
+        solution = self.model.ik(T_base_tool, q_seed=q_seed, n_seeds=n_seeds)
         if not solution.success:
             raise SafetyStop(f"{self.name}: pose out of reach (IK residual {solution.pos_err_m * 1000:.1f} mm, "
                              f"{np.degrees(solution.rot_err_rad):.1f} deg); choose a reachable pose")
-        return self.move_joints(solution.q, speed_scale=speed_scale, timeout_s=timeout_s)
+        return solution
+
+    def _move_line(self, T_goal: np.ndarray, q_goal: np.ndarray, speed_scale: float, timeout_s: float) -> JointState:
+        """A straight tool line (like moveL), contact-checked every ``LINE_STEP_M`` at the TCP speed limit."""
+        T0 = self.model.fk(self._q)
+        length = float(np.linalg.norm(T_goal[:3, 3] - T0[:3, 3]))
+        n = max(1, int(np.ceil(length / LINE_STEP_M)))
+        dt = length / n / (LINE_SPEED_M_S * speed_scale)
+        if n * dt > timeout_s:
+            raise DeviceTimeout(f"{self.name}: the line takes {n * dt:.2f} s, over timeout_s={timeout_s}")
+        q = self._q
+        for s in np.linspace(0, 1, n + 1)[1:]:
+            T = T_goal.copy() if s >= 1 else T0.copy()
+            T[:3, 3] = T0[:3, 3] + s * (T_goal[:3, 3] - T0[:3, 3])
+            q = q_goal if s >= 1 else self._ik(T, q, n_seeds=0).q
+            self._checked(q)
+            self.clock.advance(dt)
+            self._step_to(q, np.zeros(self.n_dof))
+        return self.joint_state()
 
     def servo_joints(self, q) -> None:
         self._require_motion_allowed()

@@ -18,7 +18,9 @@ from core.transforms import apply, from_xyz_rpy, make_T
 
 URDF_DIR = Path(__file__).resolve().parents[2] / "planning" / "urdf"
 SPACING_M = 0.015  # sample spacing on link surfaces: finer than the smallest object the links can meet
-GRIPPER_HOUSING_HALF = np.array([0.045, 0.075, 0.06])  # 2F-140 body (m), centred 6 cm below the flange
+# 2F-140 chassis (m), from the flange down 10 cm; across the jaw axis (y) no wider than the closed
+# fingers' backs (a simplification of the linkage, which folds in as the jaws close).
+GRIPPER_HOUSING_HALF = np.array([0.035, 0.014, 0.05])
 CAMERA_BODY_HALF = np.array([0.052, 0.02, 0.026])  # Azure Kinect head (m) around the optical frame
 
 
@@ -107,7 +109,7 @@ def tool_box(name: str, half: np.ndarray, T_tool_box: np.ndarray, spacing: float
 
 
 def gripper_housing(T_tool0_gripper: np.ndarray, spacing: float = 0.01) -> Body:
-    return tool_box("gripper", GRIPPER_HOUSING_HALF, T_tool0_gripper @ make_T(None, [0, 0, 0.06]), spacing)
+    return tool_box("gripper", GRIPPER_HOUSING_HALF, T_tool0_gripper @ make_T(None, [0, 0, 0.05]), spacing)
 
 
 def camera_body(T_flange_camera: np.ndarray, spacing: float = 0.01) -> Body:

@@ -74,6 +74,9 @@ class SimCell:
         self.panda.attach_contact(panda, c.panda_collision_force_n, "collision reflex", c.check_step_rad)
         half, centre = finger_box(t.gripper)
         self._finger_points = box_surface(half, FINGER_SPACING_M) + centre
+        pitch = np.mean([p.pitch_m for s in self.config.tactile for p in s.pads])
+        k_point = self.config.simulation.taxel_stiffness_n_per_m * FINGER_SPACING_M ** 2 / pitch ** 2
+        ur5.pad_stiffness = {"left_finger": k_point, "right_finger": k_point}
         self._housing = gripper_housing(t.T_tool0_gripper)
 
     def _ur5_tool_bodies(self) -> list[Body]:

@@ -3,7 +3,9 @@
 Every body (links, gripper housing, fingers, camera) is a set of surface points
 (``bodies.py``). At each checked configuration the points' signed distance into
 the world's objects gives a penetration per (body, object) pair; its force is
-``stiffness x deepest penetration`` along the object's surface normal there. A
+``stiffness x deepest penetration`` along the object's surface normal there, except for
+the fingers, whose pads are compliant: ``k per point x`` the summed penetration, the
+pads' own stiffness (``pads.py``), so the arm and the taxels feel the same load. A
 movable object pressed harder than its friction allows slides or tips
 (``physics.push``), so the contact carries only that force; the table and heavy
 pushes do not give way. The largest force is compared with the arm's stop force
@@ -68,6 +70,7 @@ class ArmContact:
                  ignore: Callable[[], tuple[str, ...]] = lambda: ()):
         self.world, self.model, self.T_world_base, self.links = world, model, T_world_base, links
         self.tool_bodies, self.params, self.ignore = tool_bodies, params, ignore
+        self.pad_stiffness: dict[str, float] = {}  # body -> N/m per penetrating point: compliant finger pads
 
     def _body_points(self, q) -> list[tuple[str, np.ndarray]]:
         frames = self.model.frame_poses(q)
@@ -92,14 +95,15 @@ class ArmContact:
                 obj = self.world.objects[index]
                 mine = inside & (owner == index)
                 k = np.flatnonzero(mine)[np.argmin(sdf[mine])]
-                state.contacts.append(self._contact(name, obj, pts[k], -sdf[k], resolve))
+                per_point = self.pad_stiffness.get(name)
+                force = (per_point * float(-sdf[mine].sum()) if per_point is not None
+                         else self.params.stiffness_n_per_m * float(-sdf[k]))
+                state.contacts.append(self._contact(name, obj, pts[k], -sdf[k], force, resolve))
         return state
 
-    def _contact(self, body: str, obj, point: np.ndarray, depth: float, resolve: bool) -> Contact:
+    def _contact(self, body: str, obj, point: np.ndarray, depth: float, force: float, resolve: bool) -> Contact:
         normal = obj.surface_normals(point[None])[0]
-        force = self.params.stiffness_n_per_m * depth
         if resolve:
             force = push(self.world, obj, -normal, depth, force, float(point[2]),
-                         stiffness=self.params.stiffness_n_per_m, friction=self.params.table_friction,
-                         density=self.params.object_density_kg_m3)
+                         friction=self.params.table_friction, density=self.params.object_density_kg_m3)
         return Contact(body, obj.name, float(force), float(depth), point, normal)

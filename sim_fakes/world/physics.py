@@ -2,11 +2,12 @@
 
 Everything is quasi-static (no velocities, no dynamics), documented in docs/simulation.md:
 - mass = ``object_density_kg_m3`` x the solid volume of the object's parts;
-- a push slides an object along the horizontal push direction once the contact
-  force exceeds table friction ``mu_t m g``; the contact then carries exactly that force;
-- a tall object tips instead of sliding when the push acts high enough that
-  ``mu_t h > r`` (h: contact height above its base, r: the base half-width along the
-  push): it is laid on its side, rotated about the far bottom edge;
+- a push moves an object once the contact force exceeds the lower of its sliding
+  force ``mu_t m g`` and its tipping force ``m g r / h`` (h: contact height above its
+  base, r: its centre's distance to the far bottom edge along the push); the contact
+  then carries that force;
+- sliding translates it along the horizontal push direction; tipping rotates it about
+  the far bottom edge, and once its centre passes over that edge it falls on its side;
 - objects resting or leaning on an object that moves (or is lifted) fall to the
   table and lie at their lowest resting orientation where they were.
 Pushed objects are not checked against each other (a pushed object may overlap its
@@ -67,37 +68,55 @@ def release_dependents(world: World, moved: SimObject) -> list[str]:
 
 
 def push(world: World, obj: SimObject, direction: np.ndarray, depth_m: float, force_n: float, contact_z_m: float,
-         *, stiffness: float, friction: float, density: float) -> float:
-    """Resolve a contact pressing ``obj`` along ``direction`` (world, unit) by ``depth_m``.
+         *, friction: float, density: float) -> float:
+    """Resolve a contact pressing ``obj`` along ``direction`` (world, unit) by ``depth_m`` with ``force_n``.
 
+    The object gives way once the force passes the lower of its sliding force
+    ``mu_t m g`` and its tipping force ``m g r / h``; it moves by the share of the
+    depth the surplus force stands for, so the contact then carries the threshold.
     Returns the force (N) the contact carries after the object has moved (or not).
     """
     horizontal = np.array([direction[0], direction[1], 0.0])
-    if obj.role == "table" or np.linalg.norm(horizontal) < 0.2 or obj.relation.startswith("grasped"):
+    if obj.role == "table" or np.linalg.norm(horizontal) < 0.2:
         return force_n  # pressing down or into the table: nothing moves
     horizontal /= np.linalg.norm(horizontal)
-    slide_n = friction * mass_kg(obj, density) * G
-    if force_n <= slide_n:
-        return force_n
+    weight = mass_kg(obj, density) * G
     verts = _world_vertices(obj)
     base_z = verts[:, 2].min()
-    along = verts[verts[:, 2] < base_z + 0.005] @ horizontal
-    centre = obj.T_world_object[:3, 3] @ horizontal
-    r = max(along.max() - centre, 1e-3)
-    if friction * (contact_z_m - base_z) > r:  # tips over before it slides
-        pivot = verts[np.argmax(verts @ horizontal)].copy()
-        pivot[2] = base_z
-        R = _rot(np.cross([0, 0, 1.0], horizontal), np.pi / 2)
-        T = obj.T_world_object.copy()
+    pivot = verts[verts[:, 2] < base_z + 0.005][np.argmax(verts[verts[:, 2] < base_z + 0.005] @ horizontal)].copy()
+    pivot[2] = base_z
+    lever = max(contact_z_m - base_z, 1e-3)
+    r = max((pivot - obj.T_world_object[:3, 3]) @ horizontal, 1e-3)
+    slide_n, tip_n = friction * weight, weight * r / lever
+    threshold = min(slide_n, tip_n)
+    if force_n <= threshold:
+        return force_n
+    move = depth_m * (1.0 - threshold / force_n)
+    T = obj.T_world_object.copy()
+    if tip_n < slide_n:
+        R = _rot(np.cross([0, 0, 1.0], horizontal), move / lever)
         T[:3, :3] = R @ T[:3, :3]
         T[:3, 3] = pivot + R @ (T[:3, 3] - pivot)
         world.set_pose(obj.name, T)
-        T[2, 3] -= _world_vertices(obj)[:, 2].min()
-        world.set_pose(obj.name, T)
-        obj.relation = obj.relation or "toppled"
+        height = obj.shape.bounds()[1][2] - obj.shape.bounds()[0][2]
+        if np.arccos(np.clip(T[2, 2], -1, 1)) > np.arctan2(r, height / 2):  # its centre passed the edge: it falls
+            _lay_down(world, obj, horizontal)
     else:
-        T = obj.T_world_object.copy()
-        T[:3, 3] += horizontal * max(depth_m - slide_n / stiffness, 0.0)
+        T[:3, 3] += horizontal * move
         world.set_pose(obj.name, T)
     release_dependents(world, obj)
-    return slide_n
+    return threshold
+
+
+def _lay_down(world: World, obj: SimObject, towards: np.ndarray) -> None:
+    """A tipped object falls on its side, away from the push, bottom on the table."""
+    T = obj.T_world_object.copy()
+    tilt_axis = np.cross([0, 0, 1.0], towards)
+    up = T[:3, 2]
+    angle = np.pi / 2 - np.arccos(np.clip(up @ towards, -1, 1))
+    R = _rot(tilt_axis, angle)
+    T[:3, :3] = R @ T[:3, :3]
+    world.set_pose(obj.name, T)
+    T[2, 3] -= _world_vertices(obj)[:, 2].min()
+    world.set_pose(obj.name, T)
+    obj.relation = obj.relation or "toppled"
