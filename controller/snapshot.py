@@ -25,7 +25,7 @@ from controller import snapshot_files
 from controller.safety import SafeArm
 from controller.safety_limits import panda_safety_limits, ur5_safety_limits
 from controller.touch import guarded_touch
-from core.errors import CellError, SceneError
+from core.errors import CellError, SafetyStop, SceneError
 from core.transforms import apply, invert, look_at, make_T
 from drivers.camera import open_camera
 from perception.cloud import depth_to_cloud
@@ -49,6 +49,7 @@ PAD_WIDEST_SLACK_M = 0.002  # the target may be this much wider elsewhere along 
 TOUCH_AZIMUTH_OFFSETS_DEG = (0, 20, -20, 40, -40, 60, -60, 90, -90)
 TOUCH_SENSOR = "xela"  # its outer pad (6x4) does the touch
 PATH_SAMPLES = 12
+PATH_SAMPLE_M = 0.008  # finger bodies are checked on a grid this fine
 PATH_CLEARANCE_M = 0.006  # finger bodies keep this far from every seen point that is not the target
 TRANSIT_CLEARANCE_M = 0.05  # the tool travels to the approach this far above everything seen
 
@@ -92,9 +93,12 @@ class SnapshotReport:
     contacts: int
     contact_error_mm: float
 
+    stopped: str = ""
+
     def summary(self) -> str:
-        return (f"snapshot seed {self.seed} -> {self.out_dir}: target {self.target}, {self.cloud_points} cloud points, "
+        text = (f"snapshot seed {self.seed} -> {self.out_dir}: target {self.target}, {self.cloud_points} cloud points, "
                 f"{self.contacts} contacts (mean distance to the true surface {self.contact_error_mm:.2f} mm)")
+        return text + (f"; the touch stopped: {self.stopped}" if self.stopped else "")
 
 
 def take_view(geo: NominalGeometry, panda: SafeArm, centre=WORK_CENTRE_WORLD) -> np.ndarray:
@@ -148,7 +152,8 @@ def _path_clear(config: CellConfig, obstacles: cKDTree | None, T_world_gripper_p
                 opening_m: float) -> bool:
     """Finger bodies stay clear of every seen point that is not the target, and of the table, along the path."""
     half, centre = finger_box(config.gripper)
-    corners = centre + half * np.array([[sx, sy, sz] for sx in (-1, 0, 1) for sy in (-1, 1) for sz in (-1, 0, 1)])
+    g = [np.linspace(-1, 1, max(2, int(np.ceil(2 * h / PATH_SAMPLE_M)) + 1)) for h in half]
+    corners = centre + half * np.stack(np.meshgrid(*g, indexing="ij"), axis=-1).reshape(-1, 3)
     for T_wg in T_world_gripper_path:
         for finger in ("left", "right"):
             pts = apply(T_wg @ T_gripper_finger(config.gripper, finger, opening_m), corners)
@@ -242,13 +247,19 @@ def make_touch(cell: SimCell, ur5: SafeArm, target: TargetEstimate) -> tuple[lis
     opening = gripper.status().width_m
     T_above, T_start, direction, max_travel = plan_touch(cfg, geo, target, ur5.model, ur5.joint_state().q, opening)
     T_base_world, to_tool0 = invert(geo.T_world_ur5_base), invert(geo.T_tool0_gripper)
-    _transit(ur5, T_base_world @ T_above @ to_tool0)
-    ur5.move_pose(T_base_world @ T_start @ to_tool0, linear=True)
-    result = guarded_touch(
-        ur5, cell.tactile, T_base_world @ T_start @ to_tool0, T_base_world[:3, :3] @ direction,
-        max_travel_m=max_travel, speed_m_s=TOUCH_SPEED_M_S,
-        tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
-    )
+    record = {"sensor": TOUCH_SENSOR, "pad": "outer", "contacted": False, "planned_from": "segmented cloud",
+              "approach_start_world": T_start[:3, 3].tolist(), "approach_direction_world": direction.tolist()}
+    try:
+        _transit(ur5, T_base_world @ T_above @ to_tool0)
+        ur5.move_pose(T_base_world @ T_start @ to_tool0, linear=True)
+        result = guarded_touch(
+            ur5, cell.tactile, T_base_world @ T_start @ to_tool0, T_base_world[:3, :3] @ direction,
+            max_travel_m=max_travel, speed_m_s=TOUCH_SPEED_M_S,
+            tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
+        )
+    except SafetyStop as exc:  # the arm hit something the view did not show: an outcome, recorded
+        record["stopped"] = str(exc)
+        return [], record
     # Contacts from what the real cell knows too: the flange pose, the nominal mount and the jaw opening.
     T_world_tool0 = geo.T_world_ur5_base @ ur5.tool_pose().T_base_tool
     opening = gripper.status().width_m
@@ -260,13 +271,11 @@ def make_touch(cell: SimCell, ur5: SafeArm, target: TargetEstimate) -> tuple[lis
                                tau_f=sc.tau_f, t_ns=frame.t_ns)
         if len(found):
             contacts.append(found)
-    record = {
-        "sensor": TOUCH_SENSOR, "pad": "outer", "contacted": result.contacted, "planned_from": "segmented cloud",
-        "approach_start_world": T_start[:3, 3].tolist(), "approach_direction_world": direction.tolist(),
-        "travel_m": result.travel_m, "servo_steps": result.steps,
+    record.update({
+        "contacted": result.contacted, "travel_m": result.travel_m, "servo_steps": result.steps,
         "T_world_ur5_tool0_at_contact": (geo.T_world_ur5_base @ result.T_base_tool_at_contact).tolist()
         if result.contacted else None,
-    }
+    })
     ur5.move_pose(T_base_world @ T_start @ to_tool0, linear=True)  # retract
     return contacts, record
 
@@ -332,4 +341,4 @@ def run_snapshot(config_path: str | None, seed: int | None, out_dir: Path, camer
     points = np.vstack([c.points for c in snap.contacts]) if snap.contacts else np.zeros((0, 3))
     truth = SceneTruth(cell)  # scoring only
     return SnapshotReport(out_dir, cell.seed, truth.target_category(), len(snap.cloud_world), len(points),
-                          truth.target_surface_error_mm(points))
+                          truth.target_surface_error_mm(points), snap.touch.get("stopped", ""))

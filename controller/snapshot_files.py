@@ -16,6 +16,10 @@ TOPVIEW_RES_M = 0.002  # height-map cell for the top view
 
 
 def write_cloud(path: Path, points: np.ndarray, colours: np.ndarray | None = None, normals=None) -> None:
+    if not len(points):  # open3d refuses an empty cloud; an empty PLY still says "nothing"
+        path.write_text("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                        "property float z\nend_header\n")
+        return
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, float).reshape(-1, 3)))
     if colours is not None and len(colours):
         cloud.colors = o3d.utility.Vector3dVector(np.asarray(colours, float) / 255.0)

@@ -2,7 +2,8 @@
 
 The cell's convention: the target stands on the table near a known work-area
 centre. The cloud (world frame, z up, table top at z = 0) is thinned on a voxel
-grid, the table removed (points below ``table_margin_m``), and the rest split into
+grid, the table removed (points below ``table_margin_m``), isolated points (flying
+pixels) dropped, and the rest split into
 connected components in a joint space of position and chromaticity (colour with
 brightness divided out, so shading does not split an object but two touching
 objects of different colours part). The target is the component with the most
@@ -23,6 +24,7 @@ VOXEL_M = 0.003
 LINK_M = 0.006  # points closer than this (in the joint space) belong together
 CHROMA_SCALE_M = 0.15  # metres per unit of chromaticity: a difference of 0.04 weighs like 6 mm
 MIN_POINTS = 30
+MIN_NEIGHBOURS = 4  # within LINK_M, counting itself: fewer marks an isolated (flying) pixel
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,10 @@ def segment_target(points_world: np.ndarray, colours: np.ndarray, centre_xy, *, 
     colours = np.asarray(colours, float) if colours is not None else np.full((len(points_world), 3), 128.0)
     above = points_world[:, 2] > table_margin_m
     pts, cols = _voxel_thin(points_world[above], colours[above], VOXEL_M)
+    # Flying pixels at depth edges stand alone in space: drop points with few neighbours.
+    neighbours = cKDTree(pts).query_ball_point(pts, LINK_M, return_length=True)
+    keep = neighbours > MIN_NEIGHBOURS
+    pts, cols = pts[keep], cols[keep]
     if len(pts) < MIN_POINTS:
         raise PerceptionError(f"only {len(pts)} points above the table (need {MIN_POINTS}); nothing to segment")
     chroma = cols / np.maximum(cols.sum(axis=1, keepdims=True), 1.0)
