@@ -17,3 +17,36 @@ def box_object(name, size, centre_xy, *, material="opaque", role="clutter", colo
 def world_with(*objects, table=True) -> World:
     base = [table_object((1.2, 0.9), 0.04)] if table else []
     return World(base + list(objects))
+
+
+def bare_cell(sim_config, objects, **simulation):
+    """A SimCell whose world holds only the table and ``objects`` (the first is the target);
+    ``simulation`` overrides fields of the simulation section (e.g. contact=...)."""
+    from sim_fakes.world import SimCell
+
+    config = sim_config.model_copy(deep=True)
+    config.simulation = config.simulation.model_copy(update={"clutter_count": 0, "leaning_on_target": 0,
+                                                             "resting_on_target": 0, **simulation})
+    cell = SimCell(config, seed=1)
+    objects = list(objects)
+    objects[0].role = "target"
+    cell.world.objects[1:] = objects
+    cell.world.set_pose(objects[0].name, objects[0].T_world_object)  # drops the cached ray-casting scene
+    return cell
+
+
+def gripper_down_at(cell, xyz, yaw: float = 0.0) -> np.ndarray:
+    """The UR5 flange pose (its base frame) that puts the true gripper frame at ``xyz`` (world, m),
+    fingers pointing down; tests may use the true geometry to place things exactly."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
+    T_world_gripper = np.eye(4)
+    T_world_gripper[:3, :3], T_world_gripper[:3, 3] = R, xyz
+    t = cell.truth
+    return np.linalg.inv(t.T_world_ur5_base) @ T_world_gripper @ np.linalg.inv(t.T_tool0_gripper)
+
+
+def fingertip_z(cell) -> float:
+    """Lowest point (world z, m) of the fingers at the current pose and opening."""
+    g = cell.truth.gripper
+    return float(min(cell.T_world_finger(f)[2, 3] - g.finger.length / 2 for f in ("left", "right")))

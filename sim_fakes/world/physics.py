@@ -113,7 +113,7 @@ def _lay_down(world: World, obj: SimObject, towards: np.ndarray) -> None:
     T = obj.T_world_object.copy()
     tilt_axis = np.cross([0, 0, 1.0], towards)
     up = T[:3, 2]
-    angle = np.pi / 2 - np.arccos(np.clip(up @ towards, -1, 1))
+    angle = np.arccos(np.clip(up @ towards, -1, 1))  # what is left of the way down to horizontal
     R = _rot(tilt_axis, angle)
     T[:3, :3] = R @ T[:3, :3]
     world.set_pose(obj.name, T)
