@@ -76,7 +76,7 @@ class SimGripper(Gripper):
         for finger in ("left", "right"):
             load = pad_load(self.world, self.T_world_finger(finger), self._samples, k_sample=self._k_sample,
                             friction=self.friction)
-            forces.append(float(np.clip(load.forces[:, 1], 0, None).sum()))  # finger +y: out of the inner face
+            forces.append(float(np.clip(-load.forces[:, 1], 0, None).sum()))  # pressing into the inner face (-y)
             owners.append(load.owner[load.owner >= 0])
         both = np.concatenate(owners)
         return forces[0], forces[1], int(np.bincount(both).argmax()) if both.size else -1

@@ -5,9 +5,9 @@ sampled every ``sample_pitch_m`` over its whole area. A sample inside an object
 presses with ``k x (a_s / a_t) x penetration`` newtons, where ``k`` is the taxel
 stiffness (N/m for a taxel-sized patch), ``a_s`` the sample's and ``a_t`` a taxel's
 area: a flat press of depth d gives each covered taxel k d, while a thin rod, or a
-face edge pushed into a box, still loads the taxels around it. The force points
-along the object's surface normal (normal load plus shear), the shear capped at
-``pad_friction x`` the normal load.
+face edge pushed into a box, still loads the taxels around it. The load is normal to
+the pad (into the finger); where the object's surface is slanted to the pad its
+tangential part adds shear, capped at ``pad_friction x`` the normal load.
 
 Every sample's force is spread to the taxels of its face by a Gaussian kernel
 (``kernel_sigma_m``, the elastomer's spread) normalised so that a uniform press
@@ -81,14 +81,13 @@ def pad_load(world: World, T_world_finger: np.ndarray, samples: PadSamples, *, k
             grad[mine] = world.objects[index].surface_normals(pts[idx[mine]])
         n_obj = rotate(np.linalg.inv(T_world_finger), grad)
         magnitude = k_sample * depth[idx]
-        f = n_obj * magnitude[:, None]  # along the object's outward normal: onto the finger
         into = -samples.normals[idx]
-        normal_part = np.einsum("ij,ij->i", f, into)
-        shear = f - into * normal_part[:, None]
-        cap = friction * np.maximum(normal_part, 0.0)
-        size = np.linalg.norm(shear, axis=1)
-        shear *= np.minimum(1.0, cap / np.maximum(size, 1e-12))[:, None]
-        forces[idx] = into * np.maximum(normal_part, 0.0)[:, None] + shear
+        # The elastomer carries the load along the pad's normal; the surface's slant adds shear
+        # (its tangential part), which friction caps at pad_friction x the normal load.
+        tangential = n_obj - into * np.einsum("ij,ij->i", n_obj, into)[:, None]
+        size = np.linalg.norm(tangential, axis=1)
+        shear = tangential * (np.minimum(size, friction) / np.maximum(size, 1e-12))[:, None]
+        forces[idx] = (into + shear) * magnitude[:, None]
     return PadLoad(forces, np.where(inside, owner, -1), depth)
 
 
