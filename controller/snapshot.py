@@ -80,6 +80,7 @@ class Snapshot:
     cloud_world: np.ndarray
     cloud_colours: np.ndarray
     target: TargetEstimate | None = None
+    objects_at_view: list = field(default_factory=list)  # ground-truth record when the frame was taken
     contacts: list[Contacts] = field(default_factory=list)
     touch: dict = field(default_factory=dict)
 
@@ -296,7 +297,7 @@ def capture_snapshot(cell: SimCell, replay_camera=None, target: TargetEstimate |
     """One view (simulated, or replayed from a recording) and one touch.
 
     The touch is planned on the target segmented from the view, unless a benchmark
-    passes ``target`` (e.g. from ``OracleTarget``) to isolate the touch from segmentation.
+    passes ``target`` (from its named oracle) to isolate the touch from segmentation.
     """
     geo = NominalGeometry.of(cell.config)
     ur5 = SafeArm(cell.ur5, ur5_safety_limits(cell.config), cell.ur5.model)
@@ -310,7 +311,8 @@ def capture_snapshot(cell: SimCell, replay_camera=None, target: TargetEstimate |
     cam = cell.config.camera
     pts, cols, _ = depth_to_cloud(frame.depth, intr.K(), frame.depth_scale, depth_min_m=cam.depth_min_m,
                                   depth_max_m=cam.depth_max_m, colour=frame.colour, distortion=intr.distortion)
-    snap = Snapshot(cell, T_world_camera, frame, truth, apply(T_world_camera, pts), cols)
+    snap = Snapshot(cell, T_world_camera, frame, truth, apply(T_world_camera, pts), cols,
+                    objects_at_view=SceneTruth(cell).objects_record())  # recorded, not planned with
     snap.target = target or segment_target(snap.cloud_world, snap.cloud_colours, WORK_CENTRE_WORLD[:2])
     snap.contacts, snap.touch = make_touch(cell, ur5, snap.target)
     return snap

@@ -32,11 +32,12 @@ def write_cloud(path: Path, points: np.ndarray, colours: np.ndarray | None = Non
 def scene_record(snap) -> dict:
     cell = snap.cell
     truth = SceneTruth(cell)  # ground truth recorded next to what the cell saw; never planned with
-    objects = truth.objects_record()
+    objects = snap.objects_at_view or truth.objects_record()
     intr = cell.camera.intrinsics()
     return {
         "seed": cell.seed, "config": cell.config.name, "frame": "world (table centre, z up)", "units": "m, rad",
-        "objects": objects,
+        "objects": objects,  # when the frame was taken
+        "objects_after_touch": truth.objects_record(),  # a touch may push, tip or topple
         "camera": {"T_world_camera": snap.T_world_camera.tolist(), "intrinsics": intr.model_dump(),
                    "depth_scale": snap.frame.depth_scale, "t_ns": snap.frame.t_ns},
         "true_geometry_offsets": truth.geometry_record(),

@@ -52,21 +52,42 @@ def test_scene_json_holds_ground_truth(snapshot_dir, sim_config):
     _world_from(sim_config, scene)  # the same seed rebuilds the same poses
 
 
-def test_cloud_is_in_world_frame_on_the_objects(snapshot_dir, sim_config):
+def _pixels_in_world(snapshot_dir, scene):
+    """World points of every valid depth pixel with the instance id it shows (from the recorded camera)."""
+    from config.schema import Intrinsics
+    from perception.cloud import depth_to_cloud
+
+    depth = cv2.imread(str(snapshot_dir / "depth.png"), cv2.IMREAD_UNCHANGED)
+    ids = cv2.imread(str(snapshot_dir / "instance_mask.png"), cv2.IMREAD_UNCHANGED)
+    intr = Intrinsics(**scene["camera"]["intrinsics"])
+    pts, _, pix = depth_to_cloud(depth, intr.K(), scene["camera"]["depth_scale"], distortion=intr.distortion)
+    T = np.array(scene["camera"]["T_world_camera"])
+    return pts @ T[:3, :3].T + T[:3, 3], ids[pix[:, 0], pix[:, 1]]
+
+
+def test_cloud_lies_on_each_object_it_shows(snapshot_dir, sim_config):
     scene = json.loads((snapshot_dir / "scene.json").read_text())
     world = _world_from(sim_config, scene)
-    points = np.asarray(o3d.io.read_point_cloud(str(snapshot_dir / "cloud.ply")).points)
-    sample = points[np.random.default_rng(0).choice(len(points), 3000, replace=False)]
-    sdf, _ = world.signed_distance(sample)
-    assert np.median(np.abs(sdf)) < 0.003  # within the depth noise of a surface
+    points, ids = _pixels_in_world(snapshot_dir, scene)
+    checked = 0
+    for index, obj in enumerate(world.objects):
+        mine = points[ids == index + 1]
+        if len(mine) < 300 or obj.material == "transparent":  # glass reads what lies behind it
+            continue
+        sample = mine[np.random.default_rng(index).choice(len(mine), min(len(mine), 1500), replace=False)]
+        assert np.median(np.abs(obj.signed_distance(sample))) < 0.004, obj.name  # per object, not the table's 90 %
+        checked += 1
+    assert checked >= 4
 
 
 def test_contacts_lie_on_the_target(snapshot_dir, sim_config):
     scene = json.loads((snapshot_dir / "scene.json").read_text())
     world = _world_from(sim_config, scene)
+    for record, obj in zip(scene["objects_after_touch"], world.objects):  # the touch may have pushed it
+        world.set_pose(obj.name, np.array(record["T_world_object"]))
     contacts = o3d.io.read_point_cloud(str(snapshot_dir / "contacts.ply"))
     points = np.asarray(contacts.points)
-    assert len(points) >= 3
+    assert len(points) >= 1  # a light target slides under the press, so the patch stays small
     assert np.abs(world.target.signed_distance(points)).max() < 0.003
     assert len(contacts.normals) == len(points)
 
