@@ -78,7 +78,6 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
     from controller.rt import PeriodicLoop
     from controller.rt_setup import disable_realtime, enable_realtime, prioritise_threads
     from drivers.ur5 import UR5RTDEArm, plan_line
-    from sim_fakes.tactile import CLEARANCE
     from sim_fakes.ur5 import FakeURProcess
 
     fake = FakeURProcess(args.host, lifetime_s=args.seconds + 120, rt_priority=70 if mode == "on" else 0).start()
@@ -92,7 +91,7 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
         io_threads = prioritise_threads(arm.io_thread_ids(), RT_PRIORITY + 1) if status and status.fifo else ""
         _feed_ready(feed)
         T = arm.model.fk(arm.joint_state().q)
-        T[2, 3] -= channel.buf[CLEARANCE] - START_CLEARANCE_M  # lower the tool: the fingertip just above
+        T[2, 3] -= _nominal_tip_clearance(cfg, T) - START_CLEARANCE_M  # lower the tool: the fingertip just above
         arm.move_pose(T, speed_scale=0.8)
         q0 = arm.joint_state().q
         path = plan_line(arm.model, q0, [0.0, 0.0, -1.0], TRAVEL_M)
@@ -123,6 +122,21 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
                         if contacts else None,
                         "sample_age_ms_max": max((t["sample_age_ms"] for t in contacts), default=None),
                         "loadavg_before_after": [round(load_before[0], 2), round(load_after[0], 2)]}}
+
+
+def _nominal_tip_clearance(cfg, T_base_tool0) -> float:
+    """Height (m) of the XELA fingertip taxels above the table top (world z = 0), from the nominal
+    config as the real cell knows it; the simulated cell's true geometry differs a little."""
+    import numpy as np
+
+    from config.hand_geometry import T_gripper_finger, taxel_layout
+
+    xela = next(s for s in cfg.tactile if s.kind == "xela")
+    layout = taxel_layout(xela, cfg.gripper.finger)
+    T = (cfg.geometry.T_world_ur5_base.matrix() @ T_base_tool0 @ cfg.ur5.T_tool0_gripper.matrix()
+         @ T_gripper_finger(cfg.gripper, xela.finger, cfg.gripper.stroke_m))  # the feed's gripper stays open
+    tip = layout.positions[layout.pad_taxels("tip")]
+    return float((tip @ T[:3, :3].T + T[:3, 3])[:, 2].min())
 
 
 def _zenoh_rtt(samples: int) -> tuple[float | None, float | None, str]:

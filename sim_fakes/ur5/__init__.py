@@ -16,6 +16,7 @@ _EXPORTS = {
     "Registers": "script",
     "TactileContact": "world_mirror",
     "mirror_joints": "world_mirror",
+    "world_contact": "world_mirror",
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

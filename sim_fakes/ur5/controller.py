@@ -341,6 +341,20 @@ def _exit_with_parent() -> None:
         pass
 
 
+def _world_contact(seed: int | None) -> dict:
+    """Controller keywords for contact with the simulated world (none without a seed)."""
+    if seed is None:
+        return {}
+    from config.loader import load_config, shipped_path
+    from sim_fakes.ur5.world_mirror import world_contact
+    from sim_fakes.world import SimCell
+
+    config = load_config(shipped_path("sim"))
+    cell = SimCell(config, seed)
+    cell.ur5.connect()
+    return {"contact": world_contact(cell), "protective_stop_force_n": config.simulation.contact.ur5_protective_stop_force_n}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--host", default="127.0.0.2", help="loopback address to bind (127.0.0.N)")
@@ -351,6 +365,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="how long after a protective stop it may be unlocked (PolyScope: 5 s)")
     p.add_argument("--mute", action="store_true", help="accept connections but never answer (a hung controller)")
     p.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority for the tick (0: normal)")
+    p.add_argument("--world-seed", type=int, default=None,
+                   help="check the arm against the simulated cell of this seed (protective stop, TCP force)")
     args = p.parse_args(argv)
     if args.exit_with_parent:
         _exit_with_parent()
@@ -359,7 +375,8 @@ def main(argv: list[str] | None = None) -> int:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
         except (PermissionError, OSError) as e:
             print(f"fake_ur_controller: SCHED_FIFO not permitted ({e}); running normally", file=sys.stderr)
-    server = FakeURServer(args.host, FakeURController(pstop_unlock_delay_s=args.pstop_unlock_delay_s),
+    server = FakeURServer(args.host, FakeURController(pstop_unlock_delay_s=args.pstop_unlock_delay_s,
+                                                      **_world_contact(args.world_seed)),
                           fault_port=args.fault_port, lifetime_s=args.lifetime_s, mute=args.mute)
     signal.signal(signal.SIGTERM, lambda *_: setattr(server, "quit", True))
     signal.signal(signal.SIGINT, lambda *_: setattr(server, "quit", True))

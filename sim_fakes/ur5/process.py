@@ -25,7 +25,8 @@ class FakeURProcess:
     """One ``python -m sim_fakes.ur5.controller`` bound to ``host`` (127.0.0.N)."""
 
     def __init__(self, host: str, *, lifetime_s: float = 120.0, pstop_unlock_delay_s: float = 0.2,
-                 mute: bool = False, rt_priority: int = 0, fault_port: int = FAULT_PORT):
+                 mute: bool = False, rt_priority: int = 0, fault_port: int = FAULT_PORT,
+                 world_seed: int | None = None):
         self.host, self.fault_port = host, fault_port
         self.args = ["--host", host, "--fault-port", str(fault_port), "--lifetime-s", str(lifetime_s),
                      "--pstop-unlock-delay-s", str(pstop_unlock_delay_s), "--exit-with-parent"]
@@ -33,6 +34,8 @@ class FakeURProcess:
             self.args.append("--mute")
         if rt_priority:
             self.args += ["--rt-priority", str(rt_priority)]
+        if world_seed is not None:  # the arm meets the simulated cell of this seed
+            self.args += ["--world-seed", str(world_seed)]
         self.proc: subprocess.Popen | None = None
         self.log_path = Path(tempfile.gettempdir()) / f"fake_ur_{host}_{os.getpid()}.log"
 

@@ -31,8 +31,14 @@ class FakeURController:
     """A kinematic UR5 behind a PolyScope-5-like controller, advanced by ``tick()``."""
 
     def __init__(self, q0=UR5_HOME, *, dt: float = 0.002, pstop_unlock_delay_s: float = 5.0,
-                 version: tuple[int, int, int, int] = (5, 11, 1, 108318)):
+                 version: tuple[int, int, int, int] = (5, 11, 1, 108318), contact=None,
+                 protective_stop_force_n: float = 50.0, contact_every: int = 5):
+        """``contact(q)`` (optional) returns the contact force on the arm (N, base frame) at ``q``,
+        judged every ``contact_every`` ticks: above ``protective_stop_force_n`` it protective-stops,
+        as the real controller's force limit does, and ``actual_TCP_force`` reports it."""
         self.dt, self.version = dt, version
+        self.contact, self.pstop_force_n, self.contact_every = contact, float(protective_stop_force_n), contact_every
+        self.tcp_force = np.zeros(3)
         self.model = load_ur5()
         self.motion = UR5Motion(self.model, q0, dt)
         self.regs = Registers()
@@ -59,8 +65,16 @@ class FakeURController:
             self.motion.step()
         except MotionFault as e:
             self.protective_stop(str(e))
+        if self.contact is not None and self.ticks % self.contact_every == 0:
+            self._judge_contact()
         if self.script is not None:
             self.script.after_motion()
+
+    def _judge_contact(self) -> None:
+        self.tcp_force = np.asarray(self.contact(self.motion.q), float)
+        force = float(np.linalg.norm(self.tcp_force))
+        if force > self.pstop_force_n and self.safety_mode == NORMAL:
+            self.protective_stop(f"contact force {force:.1f} N above the {self.pstop_force_n:.0f} N force limit")
 
     # -- inputs ----------------------------------------------------------------------
     def apply_inputs(self, values: dict, now_ns: int) -> None:
@@ -217,6 +231,7 @@ OUTPUTS = {
     "actual_TCP_pose": lambda c: T_to_rotvec(c.model.fk(c.motion.q)).tolist(),
     "target_TCP_pose": lambda c: T_to_rotvec(c.model.fk(c.motion.target_q)).tolist(),
     "actual_TCP_speed": _tcp_speed,
+    "actual_TCP_force": lambda c: (*c.tcp_force.tolist(), 0.0, 0.0, 0.0),
     "target_TCP_speed": _tcp_speed,
     "robot_mode": lambda c: c.robot_mode,
     "safety_mode": lambda c: c.safety_mode,
@@ -241,7 +256,7 @@ OUTPUTS = {
 }
 # Variables this fake reports as zero vectors (no force sensing, no currents).
 _ZERO_BY_NAME = {n: _Z6 for n in ("target_qdd", "actual_qdd", "target_current", "target_moment", "actual_current",
-                                  "actual_current_window", "joint_control_output", "actual_TCP_force",
+                                  "actual_current_window", "joint_control_output",
                                   "ft_raw_wrench", "payload_inertia", "actual_current_as_torque")}
 _ZERO_BY_NAME.update({n: (0.0, 0.0, 0.0) for n in ("actual_tool_accelerometer", "payload_cog",
                                                     "elbow_position", "elbow_velocity")})

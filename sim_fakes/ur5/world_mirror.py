@@ -9,6 +9,8 @@ through its public ``Arm`` calls, then reads the simulated tactile sensors. Both
 
 import numpy as np
 
+from core.errors import SafetyStop
+
 from sim_fakes.world import SimArm, SimCell
 
 
@@ -16,10 +18,15 @@ def mirror_joints(arm: SimArm, q) -> None:
     """Put the simulated arm at ``q`` (rad): a servo step when it is one, else a move."""
     q = np.asarray(q, float)
     step = np.abs(q - arm.joint_state().q)
-    if np.all(step <= np.asarray(arm.limits.dq_max) * arm.servo_dt_s):
-        arm.servo_joints(q)
-    else:
-        arm.move_joints(q, speed_scale=1.0, timeout_s=1e9)  # simulated time: any duration is fine
+    try:
+        if np.all(step <= np.asarray(arm.limits.dq_max) * arm.servo_dt_s):
+            arm.servo_joints(q)
+        else:
+            arm.move_joints(q, speed_scale=1.0, timeout_s=1e9)  # simulated time: any duration is fine
+    except SafetyStop:
+        # A mirror follows an arm that moves elsewhere: the hard contact is judged there (the fake
+        # controller's own contact check), so the mirror stays where the step put it and goes on.
+        arm.recover()
 
 
 class TactileContact:
@@ -44,3 +51,14 @@ class TactileContact:
         self.evaluations += 1
         self.last_frames = {s.name: s.latest() for s in self.sensors}
         return any(float(f.normalised.max()) >= self.tau[name] for name, f in self.last_frames.items())
+
+
+def world_contact(cell: SimCell):
+    """``contact(q)`` for the fake controller: the simulated cell's UR5 bodies against its world at
+    ``q``, as the force on the arm in its base frame (N); pushes move the world's objects."""
+    R_base_world = cell.truth.T_world_ur5_base[:3, :3].T
+
+    def contact(q) -> np.ndarray:
+        return R_base_world @ cell.ur5.mirror_to(q).force_world
+
+    return contact

@@ -122,6 +122,16 @@ class SimArm(Arm):
             self.stop_reason = f"{self.name}: {self.stop_name}: {what}, above the {self.stop_force_n:.0f} N limit"
             raise SafetyStop(self.stop_reason + "; move away from the contact and recover")
 
+    def mirror_to(self, q) -> ContactState:
+        """Put the model at ``q`` as a mirror of an arm driven elsewhere (the fake UR controller):
+        attached things follow and contact is evaluated (pushes happen), but nothing is refused here."""
+        self._q = self._checked(q)
+        for callback in self.after_step:
+            callback()
+        if self.contact is not None:
+            self.last_contact = self.contact.evaluate(self._q)
+        return self.last_contact
+
     def contact_force_base(self) -> np.ndarray:
         """The summed contact force on the arm (N, its base frame) at the last checked step."""
         return self.contact.T_world_base[:3, :3].T @ self.last_contact.force_world if self.contact else np.zeros(3)
