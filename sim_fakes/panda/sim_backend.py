@@ -44,7 +44,7 @@ class SimPandaBackend(PandaBackend):
     name = "sim"
 
     def __init__(self, config: CellConfig, limits: MotionLimits, *, servo_timeout_s: float,
-                 control_hz: float = 500.0, camera: bool = False, seed: int | None = None):
+                 control_hz: float = 500.0, camera: bool = False, seed: int | None = None, world: bool = False):
         super().__init__(limits, servo_timeout_s=servo_timeout_s)
         self.config, self.dt, self.camera_enabled = config, 1.0 / control_hz, camera
         self.seed = config.simulation.seed if seed is None else seed
@@ -60,6 +60,23 @@ class SimPandaBackend(PandaBackend):
         self._thread: threading.Thread | None = None
         self._camera = None
         self._camera_lock = threading.Lock()
+        self._wrench = np.zeros(6)
+        if world:  # links and camera body checked against the simulated world: a reflex on contact
+            self._attach_world()
+
+    def _attach_world(self) -> None:
+        from sim_fakes.world import generate_scene, link_bodies, true_geometry
+        from sim_fakes.world.bodies import camera_body
+        from sim_fakes.world.contact import ArmContact
+
+        cfg = self.config
+        truth = true_geometry(cfg, self.seed)
+        self._world = generate_scene(cfg.simulation, cfg.geometry.table, self.seed)
+        body = [camera_body(truth.T_flange_camera)]
+        contact = ArmContact(self._world, self.arm.model, truth.T_world_panda_base,
+                             link_bodies("panda.urdf", "panda_link0"), lambda: body, cfg.simulation.contact)
+        c = cfg.simulation.contact
+        self.arm.attach_contact(contact, c.panda_collision_force_n, "collision reflex", c.check_step_rad)
 
     # -- lifecycle --------------------------------------------------------------------
     def start(self) -> None:
@@ -90,8 +107,13 @@ class SimPandaBackend(PandaBackend):
         if self.arm.safety_state().can_move:
             try:
                 self.arm.servo_joints(q)
-            except SafetyStop as exc:  # the generator should never do this: treat it as a reflex
-                self._fault("reflex", ("joint_motion_generator_velocity_limits_violation",), str(exc))
+            except SafetyStop as exc:
+                if self.arm.stop_reason:  # contact above the collision thresholds
+                    self._fault("reflex", ("cartesian_reflex",), str(exc))
+                else:  # the generator should never do this: treat it as a reflex
+                    self._fault("reflex", ("joint_motion_generator_velocity_limits_violation",), str(exc))
+            force = self.arm.contact_force_base()
+            self._wrench = np.concatenate([force, np.zeros(3)])
         else:
             self.clock.advance(self.dt)
         self.hand.tick(self.dt)
@@ -103,7 +125,7 @@ class SimPandaBackend(PandaBackend):
         q, dq, phase = self.motion.snapshot()
         with self._fk_lock:
             T = self._fk_model.fk(q)
-        return PandaState(seq=0, t_ns=time.monotonic_ns(), q=q, dq=dq, T_base_flange=T, wrench_ext=np.zeros(6),
+        return PandaState(seq=0, t_ns=time.monotonic_ns(), q=q, dq=dq, T_base_flange=T, wrench_ext=self._wrench.copy(),
                           tau_ext=np.zeros(7), gripper_width_m=self.hand.width_m,
                           gripper_grasped=self.hand.grasped, mode=MODE_CODES[self._mode_name()],
                           motion=phase, errors=self._errors)

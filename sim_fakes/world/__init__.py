@@ -6,6 +6,7 @@ from core.exports import lazy_exports
 
 _EXPORTS = {
     "SimArm": "arms",
+    "link_bodies": "bodies",
     "SEMANTIC_CLASSES": "camera",
     "SimCamera": "camera",
     "PANDA_HOME": "cell",
