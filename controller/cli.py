@@ -49,10 +49,11 @@ def bench_names() -> list[str]:
 
 def _cmd_bench(args) -> int:
     names = bench_names()
-    if args.name not in names:
+    name = args.name.replace("-", "_")  # `cell bench sim-fidelity` runs bench/sim_fidelity.py
+    if name not in names:
         print(f"unknown benchmark {args.name!r}; available: {', '.join(names) or 'none'}", file=sys.stderr)
         return 2
-    module = importlib.import_module(f"bench.{args.name}")
+    module = importlib.import_module(f"bench.{name}")
     return int(module.main(args.args) or 0)
 
 

@@ -108,6 +108,7 @@ class SimArm(Arm):
 
     def _step_to(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Put the model at ``q``, let attached things follow, then judge contact there."""
+        q_prev = self._q
         self._q, self._dq = q, dq
         for callback in self.after_step:
             callback()
@@ -115,12 +116,26 @@ class SimArm(Arm):
             return
         self.last_contact = state = self.contact.evaluate(q)
         worst = state.worst()
+        if worst is not None and worst.force_n > self.stop_force_n and not state.self_collision:
+            self._q = q = self._stop_point(q_prev, q)  # the real arm stops where the force crosses its limit
+            self.last_contact = state = self.contact.evaluate(q, resolve=False)
+            worst = state.worst() if state.worst() is not None else worst
         if state.self_collision or (worst is not None and worst.force_n > self.stop_force_n):
             what = "self-collision" if worst is None or worst.force_n <= self.stop_force_n else (
                 f"{worst.body} pressed {worst.object} with {worst.force_n:.1f} N ({worst.depth_m * 1000:.1f} mm deep)")
             self._safety, self._dq = SafetyState.PROTECTIVE_STOP, np.zeros(self.n_dof)
             self.stop_reason = f"{self.name}: {self.stop_name}: {what}, above the {self.stop_force_n:.0f} N limit"
             raise SafetyStop(self.stop_reason + "; move away from the contact and recover")
+
+    def _stop_point(self, q_ok: np.ndarray, q_bad: np.ndarray, iterations: int = 10) -> np.ndarray:
+        """First configuration between two checked steps where the contact force passes the limit (bisection)."""
+        for _ in range(iterations):
+            mid = 0.5 * (q_ok + q_bad)
+            if self.contact.evaluate(mid, resolve=False).max_force_n > self.stop_force_n:
+                q_bad = mid
+            else:
+                q_ok = mid
+        return q_bad
 
     def mirror_to(self, q) -> ContactState:
         """Put the model at ``q`` as a mirror of an arm driven elsewhere (the fake UR controller):
