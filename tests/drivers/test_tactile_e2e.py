@@ -16,7 +16,7 @@ from sim_fakes.tactile import FakeXelaSlcan
 from sim_fakes.world import SimClock, SimObject, SimTactileSensor, World, make_shape
 
 OPENING_M = 0.10
-PENETRATION_M = 0.001
+PENETRATION_M = 0.00015  # light: the elastomer's spread stays below tau_f on the taxels beside the box
 # box frame in the finger frame: box x = finger x, box y = finger z, box z (its height) = finger -y
 R_FINGER_BOX = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
@@ -63,6 +63,7 @@ def test_press_on_the_outer_xela_pad_gives_contacts_on_exactly_those_taxels_with
     assert contacts.taxels.tolist() == expected.tolist()
     truth, _ = cell["sim"].world_taxels()
     assert np.abs(contacts.points - truth[expected]).max() < 1e-3
-    # 1 mm into a 2000 N/m taxel: 2 N along the inward normal, within the counts' quantisation
-    assert np.allclose(contacts.forces_n, 2000.0 * PENETRATION_M, rtol=0.05)
+    # 2000 N/m x depth on a covered taxel; the edge and corner ones lose what the kernel spreads past the box
+    full = 2000.0 * PENETRATION_M
+    assert np.all((contacts.forces_n > 0.6 * full) & (contacts.forces_n < 1.05 * full))
     assert contacts.sensor == "xela" and contacts.t_ns == frame.t_ns
