@@ -319,6 +319,7 @@ class CameraEffects(Section):
     specular_bias_m: Annotated[float, Field(ge=0)] = 0.015  # multipath on specular surfaces: wrong depth, not a hole
     specular_bias_patches: Annotated[int, Field(ge=0)] = 4  # discs of wrong depth per capture on specular surfaces
     albedo_noise_gain: Annotated[float, Field(ge=0)] = 1.0  # sigma *= 1 + gain * (1 - albedo * cos(incidence))
+    weak_return: Annotated[float, Field(ge=0, le=1)] = 0.06  # albedo * cos(incidence) below this reads 0 (weak IR)
     systematic_sigma_m: Annotated[float, Field(ge=0)] = 0.002  # per-capture offset, plus systematic_per_m * z
     systematic_per_m: Annotated[float, Field(ge=0)] = 0.001  # 0.1 % of distance
     warmup_offset_m: Annotated[float, Field(ge=0)] = 0.003  # extra depth at power-up, decaying

@@ -10,7 +10,8 @@ Depth model (constants in ``DepthNoise`` and ``CameraEffects``; sources in docs/
 - valid range [depth_min_m, depth_max_m]; the WFOV illumination circle; grazing incidence
   beyond ``max_incidence_rad`` reads 0;
 - noise sigma(z) = (sigma_0 + k z^2)(1 + albedo_noise_gain (1 - albedo cos(incidence))),
-  so dark and oblique surfaces are noisier; then quantised to 1 mm;
+  so dark and oblique surfaces are noisier, and below ``weak_return`` (albedo x cos) they
+  read 0; then quantised to 1 mm;
 - a per-capture systematic offset N(0, systematic_sigma_m) + U(-1, 1) systematic_per_m z,
   and a warm-up offset that decays with the camera's time on (``warmed_up_s`` before the
   simulation starts, plus simulated time);
@@ -178,6 +179,7 @@ class SimCamera(RGBDCamera):
             valid &= self._illuminated()
             albedo = np.vstack([np.array([o.colour for o in self.world.objects]), np.zeros(3)]).mean(axis=1)[obj_index]
             sigma = sigma * (1 + e.albedo_noise_gain * (1 - albedo * cos_inc))
+            valid &= albedo * cos_inc >= e.weak_return  # too little IR comes back from dark, oblique surfaces
             z = z + self._bias(z, valid, specular)
         noisy = z + self._rng.normal(0, 1, z.shape) * sigma
         raw = np.where(valid, np.round(noisy * cfg.depth_scale), 0)
