@@ -9,11 +9,17 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import ConvexHull
 
+from sim_fakes.world import SceneTruth
+
 
 TOPVIEW_RES_M = 0.002  # height-map cell for the top view
 
 
 def write_cloud(path: Path, points: np.ndarray, colours: np.ndarray | None = None, normals=None) -> None:
+    if not len(points):  # open3d refuses an empty cloud; an empty PLY still says "nothing"
+        path.write_text("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                        "property float z\nend_header\n")
+        return
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, float).reshape(-1, 3)))
     if colours is not None and len(colours):
         cloud.colors = o3d.utility.Vector3dVector(np.asarray(colours, float) / 255.0)
@@ -25,19 +31,19 @@ def write_cloud(path: Path, points: np.ndarray, colours: np.ndarray | None = Non
 
 def scene_record(snap) -> dict:
     cell = snap.cell
-    objects = []
-    for obj in cell.world.objects:
-        objects.append({
-            "name": obj.name, "role": obj.role, "category": obj.shape.category, "material": obj.material,
-            "relation": obj.relation, "params": obj.shape.params, "scale": np.asarray(obj.shape.scale).tolist(),
-            "colour_rgb": np.round(obj.colour, 4).tolist(), "T_world_object": obj.T_world_object.tolist(),
-        })
+    truth = SceneTruth(cell)  # ground truth recorded next to what the cell saw; never planned with
+    objects = snap.objects_at_view or truth.objects_record()
     intr = cell.camera.intrinsics()
     return {
         "seed": cell.seed, "config": cell.config.name, "frame": "world (table centre, z up)", "units": "m, rad",
-        "objects": objects,
+        "objects": objects,  # when the frame was taken
+        "objects_after_touch": truth.objects_record(),  # a touch may push, tip or topple
         "camera": {"T_world_camera": snap.T_world_camera.tolist(), "intrinsics": intr.model_dump(),
                    "depth_scale": snap.frame.depth_scale, "t_ns": snap.frame.t_ns},
+        "true_geometry_offsets": truth.geometry_record(),
+        "target_estimate": None if snap.target is None else {
+            "lo": snap.target.lo.tolist(), "hi": snap.target.hi.tolist(), "axis_xy": snap.target.axis_xy.tolist(),
+            "radius_m": snap.target.radius_m, "points": len(snap.target.points)},
         "touch": snap.touch,
         "contacts": [{"sensor": c.sensor, "taxels": c.taxels.tolist(), "forces_n": np.round(c.forces_n, 4).tolist()}
                      for c in snap.contacts],
@@ -61,7 +67,7 @@ def write_topview(snap, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    world = snap.cell.world
+    world = SceneTruth(snap.cell).world
     region = snap.cell.config.simulation.placement_region
     height, ids, extent = height_map(world, np.array(region.min[:2]) - 0.05, np.array(region.max[:2]) + 0.05)
     colours = np.array([o.colour for o in world.objects])

@@ -31,10 +31,16 @@ UR5_HOME = (np.pi / 2, -1.9, 1.9, -1.57, -1.5708, 0.0)  # the simulated cell's U
 class FakeURController:
     """A kinematic UR5 behind a PolyScope-5-like controller, advanced by ``tick()``."""
 
-    def __init__(self, q0=UR5_HOME, *, model: str = "ur5e", pstop_unlock_delay_s: float = 5.0):
-        # ``model`` (config/ur_models.py) sets the tick (its RTDE rate), versions and kinematics
+    def __init__(self, q0=UR5_HOME, *, model: str = "ur5e", pstop_unlock_delay_s: float = 5.0, contact=None,
+                 protective_stop_force_n: float = 50.0, contact_every: int = 5):
+        """``model`` (config/ur_models.py) sets the tick (its RTDE rate), versions and kinematics.
+        ``contact(q)`` (optional) returns the contact force on the arm (N, base frame) at ``q``,
+        judged every ``contact_every`` ticks: above ``protective_stop_force_n`` it protective-stops,
+        as the real controller's force limit does, and ``actual_TCP_force`` reports it."""
         self.arm = ur_model(model)
         self.dt, self.version = 1.0 / self.arm.max_rtde_hz, self.arm.controller_version
+        self.contact, self.pstop_force_n, self.contact_every = contact, float(protective_stop_force_n), contact_every
+        self.tcp_force = np.zeros(3)
         self.model = load_ur5(model=model)
         self.remote_control = True  # the pendant's Remote/Local mode (dashboard `is in remote control`)
         self.motion = UR5Motion(self.model, q0, self.dt)
@@ -62,8 +68,16 @@ class FakeURController:
             self.motion.step()
         except MotionFault as e:
             self.protective_stop(str(e))
+        if self.contact is not None and self.ticks % self.contact_every == 0:
+            self._judge_contact()
         if self.script is not None:
             self.script.after_motion()
+
+    def _judge_contact(self) -> None:
+        self.tcp_force = np.asarray(self.contact(self.motion.q), float)
+        force = float(np.linalg.norm(self.tcp_force))
+        if force > self.pstop_force_n and self.safety_mode == NORMAL:
+            self.protective_stop(f"contact force {force:.1f} N above the {self.pstop_force_n:.0f} N force limit")
 
     # -- inputs ----------------------------------------------------------------------
     def apply_inputs(self, values: dict, now_ns: int) -> None:
@@ -220,6 +234,7 @@ OUTPUTS = {
     "actual_TCP_pose": lambda c: T_to_rotvec(c.model.fk(c.motion.q)).tolist(),
     "target_TCP_pose": lambda c: T_to_rotvec(c.model.fk(c.motion.target_q)).tolist(),
     "actual_TCP_speed": _tcp_speed,
+    "actual_TCP_force": lambda c: (*c.tcp_force.tolist(), 0.0, 0.0, 0.0),
     "target_TCP_speed": _tcp_speed,
     "robot_mode": lambda c: c.robot_mode,
     "safety_mode": lambda c: c.safety_mode,
@@ -244,7 +259,7 @@ OUTPUTS = {
 }
 # Variables this fake reports as zero vectors (no force sensing, no currents).
 _ZERO_BY_NAME = {n: _Z6 for n in ("target_qdd", "actual_qdd", "target_current", "target_moment", "actual_current",
-                                  "actual_current_window", "joint_control_output", "actual_TCP_force",
+                                  "actual_current_window", "joint_control_output",
                                   "ft_raw_wrench", "payload_inertia", "actual_current_as_torque")}
 _ZERO_BY_NAME.update({n: (0.0, 0.0, 0.0) for n in ("actual_tool_accelerometer", "payload_cog",
                                                     "elbow_position", "elbow_velocity")})

@@ -6,6 +6,7 @@ from core.exports import lazy_exports
 
 _EXPORTS = {
     "SimArm": "arms",
+    "link_bodies": "bodies",
     "SEMANTIC_CLASSES": "camera",
     "SimCamera": "camera",
     "PANDA_HOME": "cell",
@@ -15,6 +16,10 @@ _EXPORTS = {
     "CLUTTER_PARAMS": "clutter_shapes",
     "SimTactileSensor": "fingers",
     "SimGripper": "gripper",
+    "OracleTarget": "oracle",
+    "SceneTruth": "oracle",
+    "TrueGeometry": "truth",
+    "true_geometry": "truth",
     "CLEARANCE_M": "scene",
     "generate_scene": "scene",
     "CATEGORIES": "shapes",

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from config.schema import CellConfig
-from controller import declutter_files as files
+from controller.phases.declutter import files
 from controller.phases.declutter.devices import DeclutterDevices
 from controller.phases.declutter.execute import ActionRecord, execute
 from core.errors import CellError, ConfigError
