@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 
 from config.hand_geometry import T_gripper_finger, finger_box
 from config.loader import load_config, shipped_path
+from config.nominal import NominalGeometry
 from config.schema import CellConfig
 from controller import assembly, snapshot_files
 from controller.safety import SafeArm
@@ -51,21 +52,6 @@ PATH_SAMPLES = 12
 PATH_SAMPLE_M = 0.008  # finger bodies are checked on a grid this fine
 PATH_CLEARANCE_M = 0.006  # finger bodies keep this far from every seen point that is not the target
 TRANSIT_CLEARANCE_M = 0.05  # the tool travels to the approach this far above everything seen
-
-
-@dataclass(frozen=True)
-class NominalGeometry:
-    """The cell geometry the config states (what calibration would correct), 4x4 poses."""
-
-    T_world_ur5_base: np.ndarray
-    T_world_panda_base: np.ndarray
-    T_tool0_gripper: np.ndarray
-    T_flange_camera: np.ndarray
-
-    @classmethod
-    def of(cls, config: CellConfig) -> "NominalGeometry":
-        return cls(config.geometry.T_world_ur5_base.matrix(), config.geometry.T_world_panda_base.matrix(),
-                   config.ur5.T_tool0_gripper.matrix(), config.panda.T_flange_camera.matrix())
 
 
 @dataclass

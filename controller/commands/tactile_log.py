@@ -155,7 +155,7 @@ def sim_target(config, seed, rec, out: Path, points: int):
         target = cell.world.target
         T_base_flange = rec.frames[0].T_base_flange
         T_world_camera = (cell.T_world_camera() if T_base_flange is None else
-                          cell.T_world_panda_base @ T_base_flange @ cell.T_flange_camera)
+                          cell.truth.T_world_panda_base @ T_base_flange @ cell.truth.T_flange_camera)  # sim truth: the recording's own
         out.mkdir(parents=True, exist_ok=True)
         write_mesh_ply(out / "model.ply", target.shape.parts)
         model, _ = sample_surface(target.shape.parts, points, np.random.default_rng(0))

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from config.nominal import NominalGeometry
 from config.schema import CellConfig
 from controller.assembly import sim_arms
 from controller.safety import LimitViolation, SafeArm
@@ -43,9 +44,10 @@ def sim_exploration_devices(cell) -> ExplorationDevices:
     """The simulated cell's devices, the arms wrapped in their safety limits."""
     cfg = cell.config
     ur5, panda = sim_arms(cell)
+    geo = NominalGeometry.of(cfg)  # the config's mounts: the world's true ones are the sim's own
     return ExplorationDevices(cfg, ur5, panda, cell.camera,
-                              cell.tactile, cell.gripper, cell.T_world_ur5_base, cell.T_tool0_gripper,
-                              cell.T_world_panda_base, cell.T_flange_camera)
+                              cell.tactile, cell.gripper, geo.T_world_ur5_base, geo.T_tool0_gripper,
+                              geo.T_world_panda_base, geo.T_flange_camera)
 
 
 def prepare_touching(dev: ExplorationDevices) -> float:
