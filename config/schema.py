@@ -11,6 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from config.base import Section
+from config.operating import OperatingConfig
 from config.supervisor import SupervisorConfig
 from config.ur_models import ur_model
 from core.transforms import from_xyz_rpy
@@ -350,6 +351,7 @@ class CellConfig(Section):
     camera: CameraConfig
     simulation: SimulationConfig = SimulationConfig()
     supervisor: SupervisorConfig = SupervisorConfig()
+    operating: OperatingConfig = OperatingConfig()
 
     @model_validator(mode="after")
     def _pads_fit_fingers(self):
