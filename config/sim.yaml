@@ -76,3 +76,8 @@ simulation:
   clutter_count: 8
   resting_on_target: 1
   leaning_on_target: 1
+operating:
+  # `cell status --follow` / `cell hold` from another terminal on this host (docs/operating.md);
+  # plain TCP on loopback only: the real cell uses tls/ endpoints with `cell certs` certificates.
+  enabled: true
+  listen: ["tcp/127.0.0.1:7460"]

@@ -93,9 +93,12 @@ def run_cycle(config: CellConfig, job: Job, *, runs_dir: Path, resume: Path | No
         previous = _handle_signals(sup)
         if interactive:
             read_commands(sys.stdin, sup)
+        from controller import operating
+
         try:
-            sup.post_nowait(Command.START, source="cell run")
-            state = sup.run(hold_exits=hold_exits)
+            with operating.attach(sup, config, record):  # status, commands over Zenoh; run.rrd at the end
+                sup.post_nowait(Command.START, source="cell run")
+                state = sup.run(hold_exits=hold_exits)
         finally:
             _restore_signals(previous)
             progress.close()
