@@ -30,12 +30,16 @@ class StatusPublisher:
         self.actions: dict[str, dict[str, int]] = {}
         self.health: dict[str, dict] = {}
         self.latest: dict | None = None
+        self._latest_payload = ""
         self._pub = session.declare_publisher(self.key, encoding=zenoh.Encoding.APPLICATION_JSON,
                                               congestion_control=zenoh.CongestionControl.DROP)
         self._queryable = session.declare_queryable(self.key, self._answer)
 
     # -- inputs -----------------------------------------------------------------------------
     def __call__(self, event: dict) -> None:
+        self.publish({"seq": event["seq"], "kind": event["kind"]}, lambda: self._note(event))
+
+    def _note(self, event: dict) -> None:
         kind = event["kind"]
         if kind == "action":
             per_phase = self.actions.setdefault(event["phase"], {})
@@ -46,21 +50,24 @@ class StatusPublisher:
             self.last_error = event["error"]
         elif kind == "state" and event.get("event") == "fault":
             self.last_error = event["reason"]
-        self.publish({"seq": event["seq"], "kind": kind})
 
     def health_changed(self, health: dict[str, dict]) -> None:
         """From the health watch: publish when any device's health differs from the last status."""
-        if health != self.health:
-            self.health = health
-            self.publish({"seq": None, "kind": "health"})
+        with self._lock:
+            if health == self.health:
+                return
+        self.publish({"seq": None, "kind": "health"}, lambda: setattr(self, "health", health))
 
     # -- outputs ----------------------------------------------------------------------------
-    def publish(self, trigger: dict) -> dict:
+    def publish(self, trigger: dict, update=None) -> dict:
+        """Apply ``update`` (a change of what the status says), number and send one status."""
         with self._lock:  # listeners run in several threads: one numbering, in publication order
+            if update is not None:
+                update()
             self.seq += 1
             status = self._status(trigger)
-            self.latest = status
-            self._pub.put(to_json(status))
+            self.latest, self._latest_payload = status, to_json(status)
+            self._pub.put(self._latest_payload)
             return status
 
     def _status(self, trigger: dict) -> dict:
@@ -78,7 +85,7 @@ class StatusPublisher:
             "reason": sup.reason,
             "phase": phase,
             "progress": {"phases": names, "done": done, "fraction": round(len(done) / len(names), 3) if names else 1.0,
-                         "actions": self.actions.get(phase, {}) if phase else {}},
+                         "actions": dict(self.actions.get(phase, {})) if phase else {}},
             "confirm": sup.gate.prompt if sup.gate.pending else None,
             "last_error": self.last_error,
             "health": self.health,
@@ -87,8 +94,8 @@ class StatusPublisher:
 
     def _answer(self, query: zenoh.Query) -> None:
         with self._lock:
-            latest = self.latest
-        query.reply(self.key, json.dumps(latest) if latest else self._empty())
+            payload = self._latest_payload
+        query.reply(self.key, payload or self._empty())
 
     def _empty(self) -> str:
         return json.dumps({"schema": STATUS_SCHEMA, "cell": self.cell_id, "seq": 0, "state": self.sup.state.value})

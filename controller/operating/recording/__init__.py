@@ -1,7 +1,10 @@
 """The run's rerun recording (``run.rrd``), built from the run directory alone: the event log and
 whatever the phases wrote under ``phases/<phase>/`` (docs/operating.md names the conventions).
-rerun-sdk is imported only here, and only when a recording is written."""
+rerun-sdk is imported only when a recording is written."""
 
-from controller.operating.recording.rrd import RECORDING, write_recording
+from core.exports import lazy_exports
 
-__all__ = ["RECORDING", "write_recording"]
+_EXPORTS = {"RECORDING": "rrd", "read_events": "rrd", "write_recording": "rrd", "RunFile": "run_files",
+            "run_files": "run_files"}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

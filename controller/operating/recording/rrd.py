@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.operating.recording import run_files as rf
+import controller.operating.recording.run_files as rf
 from controller.supervisor.run_record import EVENTS
 
 RECORDING = "run.rrd"
