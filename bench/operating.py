@@ -53,37 +53,40 @@ class _EndlessExplore:
 
 def _station(endpoint, cell, trials, seed, results) -> None:
     rng = np.random.default_rng(seed)
-    latest, arrived = {}, threading.Condition()
+    arrivals, arrived = [], threading.Condition()  # (t, state) of every status, in arrival order
 
     def on_status(status):
         with arrived:
-            latest.update(status, t=time.monotonic())
+            arrivals.append((time.monotonic(), status.get("state")))
             arrived.notify_all()
 
-    def wait_state(state, timeout_s=10.0):
+    def wait_state(state, since, timeout_s=10.0):
+        """When the first status showing ``state`` arrived after ``since`` (acting states pass quickly)."""
         deadline = time.monotonic() + timeout_s
         with arrived:
-            while latest.get("state") != state:
+            while True:
+                hits = [t for t, s in arrivals if s == state and t >= since]
+                if hits:
+                    return hits[0]
                 if not arrived.wait(max(0.0, deadline - time.monotonic())):
                     raise TimeoutError(f"no status {state} within {timeout_s} s")
-            return latest["t"]
 
     out = {"hold": [], "resume": [], "abort": []}
     with CellClient(endpoint, cell) as client:
         client.follow(on_status)
         client.status()
-        wait_state("execute")
+        wait_state("execute", 0.0)
         for _ in range(trials):
             for word, acting, settled in (("hold", "holding", "held"), ("resume", "unholding", "execute")):
                 time.sleep(float(rng.uniform(0.0, 0.05)))  # at a random point of the phase's action
                 t0 = time.monotonic()
                 reply = client.command(word, source="bench")
-                t_act = wait_state(acting) if reply.state == acting else time.monotonic()
+                t_act = wait_state(acting, t0) if reply.accepted else time.monotonic()
                 out[word].append({"reply_s": reply.latency_s, "act_s": t_act - t0, "accepted": reply.accepted})
-                wait_state(settled)
+                wait_state(settled, t0)
         t0 = time.monotonic()
         reply = client.command("abort", source="bench")
-        out["abort"].append({"reply_s": reply.latency_s, "act_s": wait_state("aborting") - t0,
+        out["abort"].append({"reply_s": reply.latency_s, "act_s": wait_state("aborting", t0) - t0,
                              "accepted": reply.accepted})
     results.put(out)
 
@@ -111,11 +114,18 @@ def run(trials: int, seed: int, runs_dir: str) -> dict:
                                                      seed, results), daemon=True)
         station.start()
         sup.post_nowait(Command.START, source="bench")
-        sup.run(timeout_s=60 + trials * 5)
-        try:
-            out = results.get(timeout=30)
-        except queue.Empty:
-            raise TimeoutError("the station process returned no results") from None
+        loop = threading.Thread(target=sup.run, daemon=True)
+        loop.start()
+        out = None
+        while out is None:
+            try:
+                out = results.get(timeout=0.5)
+            except queue.Empty:
+                if not station.is_alive():
+                    sup.post_nowait(Command.ABORT, source="bench: the station died")
+                    loop.join(10)
+                    raise RuntimeError(f"the station process ended (exit {station.exitcode}) without results")
+        loop.join(30)
         station.join(10)
     record.close()
     every = out["hold"] + out["resume"] + out["abort"]
