@@ -39,6 +39,7 @@ class HealthWatch:
             health = health_dict(self.devices.health())
         except Exception as exc:  # noqa: BLE001 - a failing health call is itself the news
             health = {"devices": {"ok": False, "state": "error", "detail": f"{type(exc).__name__}: {exc}"}}
+        self.on_sample(health)  # first: a watcher that sees a token go finds the status saying why
         for name, h in health.items():
             if h["ok"] and name not in self.tokens:
                 self.tokens[name] = self.session.liveliness().declare_token(device_alive_key(self.cell_id, name))
@@ -46,7 +47,6 @@ class HealthWatch:
                 self.tokens.pop(name).undeclare()
         for name in [n for n in self.tokens if n not in health]:
             self.tokens.pop(name).undeclare()
-        self.on_sample(health)
         return health
 
     def _loop(self) -> None:

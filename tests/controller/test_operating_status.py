@@ -74,8 +74,10 @@ def test_device_tokens_follow_health_and_faults_show_as_last_error(sim_config, r
             devices.healthy["panda"] = False  # its state stream went stale
             wait_for(lambda: alive.get("device/panda") is False, what="panda token gone")
             wait_for(lambda: sup.state is State.HELD, what="held on the fault")
-            wait_for(lambda: seen and seen[-1]["state"] == "held", what="held status")
-            assert "panda stale" in seen[-1]["last_error"] and seen[-1]["health"]["panda"]["ok"] is False
+            # the status and the tokens travel separately: wait for the status that says both
+            wait_for(lambda: seen and seen[-1]["state"] == "held" and seen[-1]["health"]["panda"]["ok"] is False,
+                     what="held status with the panda unhealthy")
+            assert "panda stale" in seen[-1]["last_error"]
             assert alive.get("device/ur5") is True
             sup.post(Command.ABORT)
             gate.set()
