@@ -11,6 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from config.base import Section
+from config.operating import OperatingConfig
 from config.supervisor import SupervisorConfig
 from config.ur_models import ur_model
 from core.transforms import from_xyz_rpy
@@ -536,6 +537,7 @@ class CellConfig(Section):
     supervisor: SupervisorConfig = SupervisorConfig()
     exploration: ExplorationConfig = ExplorationConfig()
     declutter: DeclutterConfig = DeclutterConfig()
+    operating: OperatingConfig = OperatingConfig()
 
     @model_validator(mode="after")
     def _pads_fit_fingers(self):
