@@ -4,7 +4,7 @@
 VENV  := .venv
 PY    := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-RUN_DIR ?= runs/sim-snapshot
+RUNS_DIR ?= runs
 SEED ?= 0
 
 .PHONY: run test bench-smoke clean
@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/cell run --sim --seed $(SEED) --out $(RUN_DIR)
+	$(VENV)/bin/cell run --sim --seed $(SEED) --runs-dir $(RUNS_DIR)
 
 # pytest exits 5 when it collects no test: report it loudly but do not fail the run on it.
 test: $(STAMP)

@@ -22,7 +22,7 @@ class SupervisorConfig(Section):
     """What the supervisor runs and how it guards it."""
 
     phases: dict[PhaseName, PhaseLimits] = {p: PhaseLimits() for p in PHASES}
-    calibrate: bool = True  # run the calibration phase at the end of the cycle
+    calibrate: bool = False  # run the calibration phase at the end of the cycle
     # Operator confirmations (the real cell asks before the first touch and the first grasp).
     confirm_before_first_touch: bool = False
     confirm_timeout_s: PositiveFloat | None = None  # None: wait for the operator as long as it takes

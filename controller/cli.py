@@ -32,29 +32,6 @@ def _cmd_sim_snapshot(args) -> int:
     return 0
 
 
-def _cmd_run(args) -> int:
-    if not args.sim:
-        return _refuse_real_run(args.config)
-    return _cmd_sim_snapshot(args)
-
-
-def _refuse_real_run(config_path: str | None) -> int:
-    """``cell run`` without ``--sim``: check the config it names, then say exactly what is missing."""
-    from config.loader import load_config, shipped_path
-
-    path = config_path or str(shipped_path("cell"))
-    config = load_config(path)  # a bad or missing file is a ConfigError naming it
-    devices = [f"ur5 ({config.ur5.model} at {config.ur5.host})", f"panda bridge ({config.panda.bridge_endpoint})",
-               f"gripper ({config.gripper.serial_number or config.gripper.port})"]
-    devices += [f"tactile {t.name} ({t.transport})" for t in config.tactile] + [f"camera ({config.camera.kind})"]
-    raise CellError(
-        f"{path} is valid and every device it names has a driver ({', '.join(devices)}), but the real-cell "
-        "cycle is not built yet: the assembly that builds these drivers behind SafeArm and the supervisor "
-        "that runs the declutter/explore/reconstruct/estimate/calibrate phases on them are missing. "
-        f"Check the devices with `cell doctor --config {path}`; run the cycle on the simulated cell with "
-        "`cell run --sim`")
-
-
 def bench_names() -> list[str]:
     import bench
 
@@ -80,24 +57,13 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("file")
     validate.set_defaults(func=_cmd_config_validate)
 
-    for name, helptext, func in (
-        ("run", "run one job on the cell (--sim: the simulated cell)", _cmd_run),
-    ):
-        p = sub.add_parser(name, help=helptext)
-        p.add_argument("--sim", action="store_true", help="use the simulated cell (config/sim.yaml)")
-        p.add_argument("--config", default=None,
-                       help="config file (default: the shipped sim.yaml with --sim, cell.yaml without)")
-        p.add_argument("--seed", type=int, default=None, help="scene seed (default: simulation.seed)")
-        p.add_argument("--out", default="runs/latest", help="run directory to write")
-        p.add_argument("--camera-replay", default=None, metavar="DIR",
-                       help="take the camera's frames from a recording (cell camera record) instead of the camera")
-        p.set_defaults(func=func)
-
     sim = sub.add_parser("sim", help="the simulated cell").add_subparsers(dest="sim_command", required=True)
     snap = sim.add_parser("snapshot", help="build a scene, take one view and one touch, write them")
     snap.add_argument("--seed", type=int, default=None)
     snap.add_argument("--out", required=True)
     snap.add_argument("--config", default=None, help="config file (default: the shipped sim.yaml)")
+    snap.add_argument("--camera-replay", default=None, metavar="DIR",
+                      help="take the camera's frames from a recording (cell camera record) instead of the camera")
     snap.set_defaults(func=_cmd_sim_snapshot)
 
     for module in pkgutil.iter_modules(commands.__path__):

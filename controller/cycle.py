@@ -35,6 +35,7 @@ class Job:
     sim: bool
     seed: int
     category: str | None = None  # the target's category (the reconstruction network's); sim: the scene's
+    stack: str = "direct"  # sim: "direct" (devices in process) or "protocol" (real client stacks, fakes)
 
 
 @dataclass

@@ -44,7 +44,7 @@ def write_report(supervisor, config, job) -> dict:
         "cycle": cycle_record(record.events()),
         "results": [{"phase": name, **supervisor.results[name]} for name in
                     [ph.name for ph in supervisor.phases] if name in supervisor.results],
-        "ground_truth": truth(supervisor.results) if truth else None,
+        "ground_truth": truth(supervisor.results, record.path) if truth else None,
     }
     atomic_write(record.path / "report.json", to_json(report).encode())
     atomic_write(record.path / "report.md", markdown(report).encode())

@@ -13,6 +13,10 @@ __all__ = ["build_cell", "panda", "sim_arms", "ur5"]
 
 
 def build_cell(config, job, run_dir):
+    if job.sim and job.stack == "direct":
+        from controller.assembly.sim_direct import DirectSimCell
+
+        return DirectSimCell(config, job.seed)
     if job.sim:
         from controller.assembly.sim import SimulatedCell
 

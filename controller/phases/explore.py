@@ -145,3 +145,62 @@ def _bundles(dev: ExplorationDevices, grid: OccupancyGrid, views, touches) -> li
     K, size = cam.intrinsics.K(), (cam.intrinsics.width, cam.intrinsics.height)
     return ([view_bundle(grid, v.T_world_camera, K, size, cam.depth_max_m, ex.score_rays_per_view) for v in views]
             + [sweep_bundle(t.pad_points, t.direction, t.max_travel_m) for t in touches])
+
+
+def exploration_target(seg, config, selector, *, transparent: bool) -> ExplorationTarget:
+    """The explore phase's inputs from a top view's segmentation (world frame, m): the region
+    around the target's oriented box, the other objects' points, the target selector per frame."""
+    obs = seg.target
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    box = obs.obb_centre + (corners * obs.obb_half_extents) @ obs.obb_axes.T
+    margin = config.exploration.region_margin_m
+    lo, hi = box.min(axis=0) - margin, box.max(axis=0) + margin
+    lo[2] = max(lo[2], 0.0)  # the table top bounds the region from below
+    others = [o.points for o in seg.objects if o.has_depth and len(o.points)]
+    return ExplorationTarget(lo, hi, bool(transparent), lambda frame: selector.mask(frame.colour),
+                             np.vstack(others) if others else np.zeros((0, 3)))
+
+
+class ExplorePhase:
+    """The supervisor's explore phase: a top view to find the target, then ``run_exploration``."""
+
+    name = "explore"
+
+    def __init__(self, seed: int = 0):
+        self.seed = seed
+
+    def enter(self, ctx) -> None:
+        ctx.checkpoint()
+
+    def run(self, ctx) -> dict:
+        from controller.phases.declutter.run import move_to_top_view, observe
+        from controller.phases.devices import declutter_devices, exploration_devices
+        from core.errors import PerceptionError
+        from perception.target_selector import make_target_selector
+
+        cell = ctx.devices
+        config = cell.config
+        view = declutter_devices(cell)
+        move_to_top_view(view, config)
+        selector = make_target_selector(config.declutter.target_selector, view.target_mask_source)
+        _, _, _, seg = observe(view, config, selector)
+        if seg.target is None:
+            raise PerceptionError("explore: the target is not in the top view; check the scene or the target selector")
+        transparent = bool(ctx.results.get("declutter", {}).get("transparent_target") or False)
+        target = exploration_target(seg, config, selector, transparent=transparent)
+
+        def on_step(result, choice):
+            ctx.action(choice.kind, index=int(choice.index), expected_gain_bits=round(float(choice.gain), 2))
+
+        result = run_exploration(exploration_devices(cell), target, rng=np.random.default_rng(self.seed),
+                                 on_step=on_step)
+        cloud = result.cloud
+        ctx.record.write_array(self.name, "cloud.npy", cloud.points)
+        ctx.record.write_array(self.name, "normals.npy", cloud.normals)
+        ctx.record.write_json(self.name, "steps.json", [vars(s) for s in result.steps])
+        return {"points": len(cloud), "views": sum(s.kind == "view" for s in result.steps),
+                "touches": sum(s.kind == "touch" for s in result.steps), "stopped": result.stopped,
+                "transparent": transparent, "region_lo": target.region_lo, "region_hi": target.region_hi}
+
+    def exit(self, ctx) -> None:
+        pass

@@ -1,0 +1,66 @@
+"""``cell run --sim --stack direct``: the simulated cell's devices in this process.
+
+The same interfaces as the real cell (arms behind SafeArm, the gripper, the taxels through
+the drivers' normaliser, the RGB-D camera), without the protocol fakes and child processes
+of ``SimulatedCell``: fast, for tests and benchmarks of the cycle's logic. The phases cannot
+tell the two apart. Ground truth stays behind ``oracle`` (scoring and the report only).
+"""
+
+from config.schema import CellConfig
+from controller.assembly.arms import sim_arms
+from controller.assembly.cell import HOME_SPEED_SCALE, HOME_TIMEOUT_S
+from controller.assembly.truth import truth_report
+from core.errors import CellError
+from drivers.interfaces import Health
+from sim_fakes.world import SceneTruth, SimCell
+
+
+class DirectSimCell:
+    """The ``CellDevices`` of the in-process simulated cell."""
+
+    def __init__(self, config: CellConfig, seed: int):
+        self.config, self.seed = config, seed
+        self.sim = SimCell(config, seed)
+        self.oracle = SceneTruth(self.sim)  # scoring and reports only
+        self.ur5, self.panda = sim_arms(self.sim)
+        self.gripper, self.tactile, self.camera = self.sim.gripper, self.sim.tactile, self.sim.camera
+        self.homes = {"ur5": config.supervisor.ur5_home_q, "panda": config.supervisor.panda_home_q}
+        self._open = False
+
+    @property
+    def target_mask_source(self):
+        from controller.phases.declutter.devices import sim_target_mask
+
+        return sim_target_mask(self.sim)
+
+    def start(self) -> None:
+        if not self._open:
+            self.sim.__enter__()
+            self._open = True
+
+    def health(self) -> dict[str, Health]:
+        return {d.name: d.health() for d in self.sim.devices if d.connected}
+
+    def stop_motion(self) -> None:
+        for arm in (self.ur5, self.panda):
+            if arm.connected:
+                arm.stop()
+
+    def safe_home(self) -> None:
+        errors = []
+        for arm in (self.ur5, self.panda):
+            try:
+                if arm.connected:
+                    arm.move_joints(self.homes[arm.name], speed_scale=HOME_SPEED_SCALE, timeout_s=HOME_TIMEOUT_S)
+            except Exception as exc:  # noqa: BLE001 - home what can be homed, report the rest
+                errors.append(f"{arm.name}: {exc}")
+        if errors:
+            raise CellError("safe home incomplete: " + "; ".join(errors))
+
+    def close(self) -> None:
+        if self._open:
+            self._open = False
+            self.sim.__exit__(None, None, None)
+
+    def truth_report(self, results: dict, run_dir) -> dict:
+        return truth_report(self.oracle, results, run_dir)
