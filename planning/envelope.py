@@ -76,9 +76,19 @@ class Envelope:
     def world_points(self, q) -> np.ndarray:
         return self.points_at_pose(self.model.fk(q))
 
-    def check_points(self, points: np.ndarray, what: str) -> None:
-        """Every tool point inside the workspace box, else the first one out, by name and axis."""
-        outside = np.maximum(self._lo - points, points - self._hi)
+    def box_excess(self, points: np.ndarray) -> np.ndarray:
+        """Per tool point and axis, how far (m) it lies outside the workspace box (<= 0 inside)."""
+        return np.maximum(self._lo - points, points - self._hi)
+
+    def check_points(self, points: np.ndarray, what: str, allowance: np.ndarray | None = None) -> None:
+        """Every tool point inside the workspace box, else the first one out, by name and axis.
+
+        ``allowance`` (per point and axis, m): how far outside a point may already be, so that a
+        move out of where a contact left the tool is allowed as long as it goes no further out.
+        """
+        outside = self.box_excess(points)
+        if allowance is not None:
+            outside = outside - np.maximum(allowance, 0.0) - _SLACK
         if outside.max() <= 0.0:
             return
         i, axis = np.unravel_index(int(np.argmax(outside)), outside.shape)
@@ -99,9 +109,9 @@ class Envelope:
                              "command refused", quantity="collision", value=[list(p) for p in report.pairs],
                              limit="no contact with the floor, the static obstacles or the arm itself")
 
-    def check_configuration(self, q, what: str) -> np.ndarray:
+    def check_configuration(self, q, what: str, allowance: np.ndarray | None = None) -> np.ndarray:
         q = self.check_joints(q, what)
-        self.check_points(self.world_points(q), what)
+        self.check_points(self.world_points(q), what, allowance)
         self.check_body(q, what)
         return q
 
@@ -122,15 +132,17 @@ class Envelope:
         slerped. Tool points are checked at every sample first (no IK needed: they are rigid with the
         tool), then the body along joints that follow the line by IK; those joints are returned."""
         poses = self.line_poses(self.model.fk(q0), T1)
+        already = self.box_excess(self.points_at_pose(poses[0]))  # a pressing touch may end a little outside
         for k, T in enumerate(poses[1:], 1):
-            self.check_points(self.points_at_pose(T), f"{what} (sample {k} of {len(poses) - 1} on the line)")
+            self.check_points(self.points_at_pose(T), f"{what} (sample {k} of {len(poses) - 1} on the line)",
+                              allowance=already)
         path = [np.asarray(q0, float)]
         for k, r in follow_line(self.model, q0, poses):  # stays on the branch the arm is on
             if not r.success:
                 raise LimitViolation(f"{self.name}: {what}: the line cannot be followed at sample {k} of "
                                      f"{len(poses) - 1} (IK residual {r.pos_err_m * 1e3:.2f} mm); command refused",
                                      quantity="line_reach_error_m", value=r.pos_err_m, limit=1e-4)
-            path.append(self.check_configuration(r.q, f"{what} (sample {k} on the line)"))
+            path.append(self.check_configuration(r.q, f"{what} (sample {k} on the line)", already))
         return path
 
     def line_poses(self, T0: np.ndarray, T1: np.ndarray) -> list[np.ndarray]:

@@ -42,15 +42,16 @@ class AssembledCell:
 
     def start(self) -> None:
         """Connect every device in order; a failure closes what was opened and raises."""
+        current = None
         try:
-            for device in self.devices:
-                if not device.connected:
-                    device.connect()
-            for sensor in self.tactile:
-                if hasattr(sensor, "start") and not getattr(sensor, "started", False):
-                    sensor.start()  # background reading and the unloaded baseline
+            for current in self.devices:
+                if not current.connected:
+                    current.connect()
+            for current in self.tactile:
+                if hasattr(current, "start") and not getattr(current, "started", False):
+                    current.start()  # background reading and the unloaded baseline
         except Exception as exc:
-            raise CellError(f"cell start failed at {device.name}: {exc}") from exc
+            raise CellError(f"cell start failed at {current.name}: {exc}") from exc
 
     def health(self) -> dict[str, Health]:
         out = {}

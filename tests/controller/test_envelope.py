@@ -150,3 +150,26 @@ def test_a_stale_tactile_stream_stops_the_touch_within_one_servo_period(sim_conf
     assert first_stop - stale_from_ns <= dt_ns, (first_stop - stale_from_ns) / 1e6
     assert len(late_setpoints) <= 1  # at most the one setpoint of the cycle in which it went stale
     assert all(what == "stop" for what, t in events if t > first_stop)
+
+
+def test_a_line_may_leave_where_a_press_put_the_fingertips_but_never_go_deeper(sim_config):
+    """A touch that presses into the table may end with a fingertip a little below the floor
+    limit; the retract from there must be possible, and only a move that goes no further out."""
+    from planning.envelope import Envelope
+
+    env = Envelope(ur5_safety_limits(sim_config))
+    lo = env.limits.workspace.min
+    inside = np.tile([0.2, 0.0, 0.1], (len(env.limits.tool_points), 1))
+    pressed = inside.copy()
+    pressed[0, 2] = lo[2] - 0.003  # one fingertip 3 mm below the floor limit
+    allowance = env.box_excess(pressed)
+    env.check_points(pressed, "retract", allowance=allowance)  # staying where it is: allowed
+    retract = pressed.copy()
+    retract[0, 2] += 0.002
+    env.check_points(retract, "retract", allowance=allowance)  # going back up: allowed
+    deeper = pressed.copy()
+    deeper[0, 2] -= 0.001
+    with pytest.raises(LimitViolation, match="outside the workspace"):
+        env.check_points(deeper, "retract", allowance=allowance)
+    with pytest.raises(LimitViolation):
+        env.check_points(pressed, "a move from inside")  # without the allowance the same point is refused
