@@ -5,7 +5,7 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 RUNS_DIR ?= runs
-SEED ?= 0
+SEED ?= 2
 
 .PHONY: run test bench-smoke clean
 

@@ -100,19 +100,32 @@ class Envelope:
             f"{list(box.max)}); command refused",
             quantity=f"{name}.{'xyz'[axis]}_m", value=float(p[axis]), limit=float(bound))
 
-    def check_body(self, q, what: str) -> None:
-        """No link, tool box or camera body touches the floor, an obstacle or another link."""
+    def contacts(self, q) -> frozenset:
+        """The (body, body) pairs in contact at ``q`` (empty when clear)."""
+        if not self.model.in_collision(q, self.obstacles):
+            return frozenset()
+        return frozenset(tuple(p) for p in self.model.collision_report(q, self.obstacles).pairs)
+
+    def check_body(self, q, what: str, already: frozenset = frozenset()) -> None:
+        """No link, tool box or camera body touches the floor, an obstacle or another link.
+
+        ``already``: the pairs in contact where the move starts (a press can leave the finger box
+        grazing the table); they may persist while the arm moves out, no new pair may appear.
+        """
         if not self.model.in_collision(q, self.obstacles):
             return
         report = self.model.collision_report(q, self.obstacles)
+        if already and {tuple(p) for p in report.pairs} <= already:
+            return
         raise LimitViolation(f"{self.name}: {what} at joints {np.round(q, 4).tolist()} puts the arm in {report}; "
                              "command refused", quantity="collision", value=[list(p) for p in report.pairs],
                              limit="no contact with the floor, the static obstacles or the arm itself")
 
-    def check_configuration(self, q, what: str, allowance: np.ndarray | None = None) -> np.ndarray:
+    def check_configuration(self, q, what: str, allowance: np.ndarray | None = None,
+                            already: frozenset = frozenset()) -> np.ndarray:
         q = self.check_joints(q, what)
         self.check_points(self.world_points(q), what, allowance)
-        self.check_body(q, what)
+        self.check_body(q, what, already)
         return q
 
     # -- paths ---------------------------------------------------------------------------------
@@ -124,8 +137,9 @@ class Envelope:
 
     def check_joint_path(self, path, what: str) -> None:
         """Every configuration after the first (where the arm already is)."""
+        already = self.contacts(path[0])
         for q in path[1:]:
-            self.check_configuration(q, what)
+            self.check_configuration(q, what, already=already)
 
     def check_line(self, q0, T1: np.ndarray, what: str) -> list[np.ndarray]:
         """A linear move from joints ``q0`` to tool pose ``T1``: position interpolated, orientation
@@ -133,6 +147,7 @@ class Envelope:
         tool), then the body along joints that follow the line by IK; those joints are returned."""
         poses = self.line_poses(self.model.fk(q0), T1)
         already = self.box_excess(self.points_at_pose(poses[0]))  # a pressing touch may end a little outside
+        touching = self.contacts(q0)
         for k, T in enumerate(poses[1:], 1):
             self.check_points(self.points_at_pose(T), f"{what} (sample {k} of {len(poses) - 1} on the line)",
                               allowance=already)
@@ -142,7 +157,7 @@ class Envelope:
                 raise LimitViolation(f"{self.name}: {what}: the line cannot be followed at sample {k} of "
                                      f"{len(poses) - 1} (IK residual {r.pos_err_m * 1e3:.2f} mm); command refused",
                                      quantity="line_reach_error_m", value=r.pos_err_m, limit=1e-4)
-            path.append(self.check_configuration(r.q, f"{what} (sample {k} on the line)", already))
+            path.append(self.check_configuration(r.q, f"{what} (sample {k} on the line)", already, touching))
         return path
 
     def line_poses(self, T0: np.ndarray, T1: np.ndarray) -> list[np.ndarray]:

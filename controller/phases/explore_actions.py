@@ -115,8 +115,7 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
                            tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
                            max_sample_age_s=stale_after_s(cfg.tactile))
     contacts = _contacts(dev, result, opening_m) if result.contacted else []
-    dev.ur5.move_pose(tool(T_start), linear=True)  # retract along the line, then up
-    dev.ur5.move_joints(touch.q_above)
+    _retract(dev, tool(T_start), touch.q_above)
     swept = fast + (result.travel_m - grid.voxel if result.contacted else result.travel_m)
     touch_model = LogOdds(ex.log_odds_touch_free, ex.log_odds_touch_occupied)
     grid.integrate(touch.pad_points, np.tile(touch.direction, (len(touch.pad_points), 1)), max(swept, 0.0), False,
@@ -124,6 +123,18 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
     for c in contacts:
         grid.mark_occupied(c.points, ex.log_odds_touch_occupied)
     return TouchOutcome(result.contacted, contacts, fast, result.travel_m)
+
+
+def _retract(dev: ExplorationDevices, T_base_tool_start: np.ndarray, q_above: np.ndarray) -> None:
+    """Back along the touch line, then up. A press can leave a finger box grazing the table (the
+    envelope's body check has no press-in allowance, its tool points do); the joint-space way up
+    to the pose above is then the one the envelope accepts."""
+    try:
+        dev.ur5.move_pose(T_base_tool_start, linear=True)
+    except LimitViolation:
+        dev.ur5.move_joints(q_above)
+        return
+    dev.ur5.move_joints(q_above)
 
 
 def known_free_travel(grid: OccupancyGrid, touch) -> float:
