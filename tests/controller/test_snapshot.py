@@ -42,6 +42,18 @@ def _world_from(sim_config, scene) -> World:
     return world
 
 
+def test_planning_kinematics_are_the_simulated_arms(sim_config):
+    """The envelope's model (SafeArm.model, which the touch is planned and checked with) is the
+    configured UR model (the simulated UR5e), not the CB3 UR5: 56 mm apart in tool height at home."""
+    from controller.assembly import sim_arms
+    from sim_fakes.world import SimCell
+
+    with SimCell(sim_config, 5) as cell:
+        ur5, _ = sim_arms(cell)
+        q = cell.ur5.joint_state().q
+    np.testing.assert_allclose(ur5.model.fk(q), cell.ur5.model.fk(q), atol=1e-9)
+
+
 def test_scene_json_holds_ground_truth(snapshot_dir, sim_config):
     scene = json.loads((snapshot_dir / "scene.json").read_text())
     target = [o for o in scene["objects"] if o["role"] == "target"]
