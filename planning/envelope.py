@@ -32,7 +32,8 @@ def envelope_model(limits: SafetyLimits) -> RobotModel:
     """The arm's kinematic model with the limits' joint range and its tool boxes attached."""
     load = {"ur5": load_ur5, "panda": load_panda}[limits.robot]
     boxes = [Box(b.name, np.asarray(b.half_extents), b.T_frame_box) for b in limits.tool_boxes]
-    return load(q_min=limits.q_min, q_max=limits.q_max, dq_max=limits.dq_max, tool_boxes=boxes)
+    kinds = {"model": limits.ur_model} if limits.robot == "ur5" else {}  # the arm the config names
+    return load(q_min=limits.q_min, q_max=limits.q_max, dq_max=limits.dq_max, tool_boxes=boxes, **kinds)
 
 
 class Envelope:

@@ -73,7 +73,8 @@ def test_a_collision_names_the_links_and_the_obstacle(sim_config):
 def test_a_linear_move_whose_fingertips_leave_the_box_between_its_end_points_is_refused(sim_config):
     """The flange stays put and turns 150 deg about world y: both end poses keep the fingertips
     6 cm over the table, but half way they point straight down, 2.5 cm into it."""
-    limits = ur5_safety_limits(sim_config)
+    cb3 = sim_config.ur5.model_copy(update={"model": "ur5", "rtde_frequency_hz": 125.0})  # the poses are a CB3 UR5's
+    limits = ur5_safety_limits(sim_config.model_copy(update={"ur5": cb3}))
     model = load_ur5()
     T_base_world = invert(limits.T_world_base)
 

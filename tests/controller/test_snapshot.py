@@ -104,16 +104,6 @@ def test_contacts_lie_on_the_target(snapshot_dir, sim_config):
     assert len(contacts.normals) == len(points)
 
 
-def test_run_sim_writes_a_run_directory(tmp_path):
-    assert main(["run", "--sim", "--seed", "1", "--out", str(tmp_path / "run")]) == 0
-    assert (tmp_path / "run" / "scene.json").exists()
-
-
-def test_real_run_says_what_is_missing(capsys):
-    assert main(["run"]) == 1
-    assert "--sim" in capsys.readouterr().err
-
-
 def test_unbuildable_scene_says_why(tmp_path, capsys):
     import yaml
 
@@ -133,7 +123,7 @@ def test_unbuildable_scene_says_why(tmp_path, capsys):
 def test_run_on_replayed_camera_frames(tmp_path, sim_config):
     recording, run = tmp_path / "rec", tmp_path / "run"
     assert main(["camera", "record", "--sim", "--seed", "6", "--seconds", "0.05", "--out", str(recording)]) == 0
-    assert main(["run", "--sim", "--seed", "6", "--camera-replay", str(recording), "--out", str(run)]) == 0
+    assert main(["sim", "snapshot", "--seed", "6", "--camera-replay", str(recording), "--out", str(run)]) == 0
     scene = json.loads((run / "scene.json").read_text())
     world = _world_from(sim_config, scene)
     points = np.asarray(o3d.io.read_point_cloud(str(run / "cloud.ply")).points)
