@@ -73,18 +73,29 @@ def test_a_safety_stop_holds_the_cell_and_keeps_the_files(tmp_path):
 
 
 def test_a_lone_target_is_free_at_once_and_the_phase_reports_it(tmp_path):
+    """The supervisor's phase on a cell whose target stands alone: freed, no action, recorded."""
+    import threading
+    from types import SimpleNamespace
+
+    from controller.supervisor.phase import PhaseContext
+    from controller.supervisor.run_record import RunRecord
+
     config = sim_config()
     cell = cell_with(config, target_box())
-    ctx = type("Ctx", (), {})()
-    ctx.config, ctx.run_dir = config, tmp_path
+    record = RunRecord.create(tmp_path, config_yaml="")
     with cell:
-        ctx.devices = sim_devices(cell, config)
+        d = sim_devices(cell, config)
+        devices = SimpleNamespace(config=config, ur5=d.ur5, panda=d.panda, gripper=d.gripper, camera=d.camera,
+                                  target_mask_source=d.target_mask_source)
+        ctx = PhaseContext("declutter", devices, record, {}, threading.Event(), None, lambda *a, **k: None)
         phase = DeclutterPhase()
         phase.enter(ctx)
         summary = phase.run(ctx)
         phase.exit(ctx)
-    assert summary["outcome"] == "freed" and summary["actions"] == 0 and summary["transparent_target"] is False
-    assert (tmp_path / "declutter" / "graph.json").exists()
+    assert summary["outcome"] == "freed" and summary["declutter_actions"] == 0 and ctx.actions == {}
+    assert summary["transparent_target"] is False
+    assert (record.phase_dir("declutter") / "graph.json").exists()
+    record.close()
 
 
 def plan_first(cell, config, kind):

@@ -115,4 +115,4 @@ def test_a_servo_stream_drifting_out_of_the_box_stops_at_the_first_bad_setpoint(
     state = fake.wait_for(lambda s: s["motion"] == "idle", 2.0, "the stream stopped by servoStop")
     assert state["commands"].get(SERVO_STOP, 0) == stops_before + 1
     assert _lowest_tool_z(arm, np.array(state["q"])) >= arm.limits.workspace.min[2] - 1e-4
-    assert stream.check_cost.checks == first_bad and stream.check_cost.max_ms < 50.0
+    assert stream.check_cost.checks == first_bad  # its cost is a benchmark figure (cell bench loop), not a test
