@@ -111,7 +111,7 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
         dev.ur5.move_pose(dev.ur5.model.fk(touch.q_above), linear=True)
         raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
     result = guarded_touch(dev.ur5, dev.tactile, tool(T_guard), T_base_world[:3, :3] @ touch.direction,
-                           max_travel_m=touch.max_travel_m - fast, speed_m_s=ex.touch_speed_m_s,
+                           max_travel_m=min(touch.max_travel_m - fast, cfg.ur5.max_guarded_travel_m), speed_m_s=ex.touch_speed_m_s,
                            tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
                            max_sample_age_s=stale_after_s(cfg.tactile))
     contacts = _contacts(dev, result, opening_m) if result.contacted else []
