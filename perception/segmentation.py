@@ -8,9 +8,12 @@ From one RGB-D frame, its camera pose ``T_world_camera`` and a target mask:
    join when their points lie within ``cluster_radius_m`` and their chromaticity
    (colour / sum, which shading does not change) within ``colour_tolerance``;
 4. describe every object (``ObjectObservation``): cloud, centroid, top-view oriented
-   box, height above the table and convex footprint; an object whose pixels ring the
+   box, height above the table (of its 3x3-median heights: depth noise alone lifts the raw
+   99th percentile by 2-3 sigma) and convex footprint; an object whose pixels ring the
    target's mask and lie nearer the camera covers the target (``covers_target``).
-A target with too little depth (transparent) is placed from its mask instead: its
+The target's depth counts only where it returns a surface (``surface_patches``): glass
+shows the table behind it or a scatter of glass/background mixes. A target with too
+little depth (transparent) is placed from its mask instead: its
 pixels' rays meet the table plane there, and its height stays unknown (NaN). Other
 objects without depth are found the same way (``unseen_objects``).
 """
@@ -24,10 +27,11 @@ from scipy.sparse.csgraph import connected_components
 from config.schema import DeclutterConfig
 from core.errors import PerceptionError
 from core.transforms import apply
-from perception.cloud import depth_to_cloud
+from perception.cloud import _normalised, depth_to_cloud
+from perception.transparency import surface_patches
 from core.polygons import convex_footprint
 
-TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points
+TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, see _top_height)
 OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
 OCCLUSION_MIN_PX = 3
 MIN_TARGET_DEPTH_POINTS = 3  # a mostly covered target is still placed from the sliver that shows
@@ -81,6 +85,7 @@ class Segmentation:
     target_depth_pixels: int
     image_shape: tuple[int, int] = (0, 0)
     notes: list[str] = field(default_factory=list)
+    target_surface: np.ndarray | None = None  # (H, W) bool: target mask pixels returning its own surface
 
     @property
     def all_objects(self) -> list[ObjectObservation]:
@@ -144,8 +149,7 @@ def cluster_on_grid(pixels: np.ndarray, points: np.ndarray, colours: np.ndarray,
 def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlane, *, is_target: bool = False,
              has_depth: bool = True, height_m: float | None = None) -> ObjectObservation:
     """An observation from an object's world points: footprint, upright oriented box, height."""
-    heights = plane.height(points)
-    height = float(np.percentile(heights, TOP_PERCENTILE)) if height_m is None else height_m
+    height = _top_height(plane.height(points), pixels) if height_m is None else height_m
     footprint = convex_footprint(points[:, :2])
     yaw, centre_xy, half_xy = min_area_rectangle(footprint)
     c, s = np.cos(yaw), np.sin(yaw)
@@ -154,6 +158,20 @@ def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlan
     return ObjectObservation(name, is_target, points, pixels, points.mean(axis=0),
                              np.array([centre_xy[0], centre_xy[1], top / 2]), axes,
                              np.array([half_xy[0], half_xy[1], top / 2]), height, footprint, has_depth)
+
+
+def _top_height(heights: np.ndarray, pixels: np.ndarray) -> float:
+    """TOP_PERCENTILE of the heights (m) after a median over each pixel's 3x3 neighbours in the object
+    (pixel grid of any stride): the median keeps a rim a few pixels wide but not single noisy returns."""
+    rows = np.unique(pixels[:, 0])
+    step = int(np.diff(rows).min()) if len(rows) > 1 else 1
+    grid = (pixels - pixels.min(axis=0)) // step
+    image = np.full(tuple(grid.max(axis=0) + 3), np.nan)
+    image[grid[:, 0] + 1, grid[:, 1] + 1] = heights
+    h, w = image.shape
+    stack = [image[1 + dr:h - 1 + dr, 1 + dc:w - 1 + dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
+    smooth = np.nanmedian(np.stack(stack)[:, grid[:, 0], grid[:, 1]], axis=0)
+    return float(np.percentile(smooth, TOP_PERCENTILE))
 
 
 def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -175,10 +193,11 @@ def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.nda
     return best[1], best[2], best[3]
 
 
-def _rays_on_plane(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane: TablePlane) -> np.ndarray:
+def _rays_on_plane(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane: TablePlane,
+                   distortion=None) -> np.ndarray:
     """World points where the rays of pixels (row, col) meet the table plane."""
-    dirs = np.column_stack([(pixels[:, 1] - K[0, 2]) / K[0, 0], (pixels[:, 0] - K[1, 2]) / K[1, 1],
-                            np.ones(len(pixels))]) @ T_world_camera[:3, :3].T
+    x, y = _normalised(pixels[:, 1], pixels[:, 0], K, distortion)
+    dirs = np.column_stack([x, y, np.ones(len(pixels))]) @ T_world_camera[:3, :3].T
     origin = T_world_camera[:3, 3]
     t = -(plane.normal @ origin + plane.offset) / (dirs @ plane.normal)
     return origin + dirs * t[:, None]
@@ -186,21 +205,24 @@ def _rays_on_plane(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray
 
 def segment_top_view(depth: np.ndarray, colour: np.ndarray, K: np.ndarray, depth_scale: float,
                      T_world_camera: np.ndarray, target_mask: np.ndarray, config: DeclutterConfig, *,
-                     depth_min_m: float = 0.0, depth_max_m: float = np.inf,
+                     depth_min_m: float = 0.0, depth_max_m: float = np.inf, distortion=None,
                      instance_mask: np.ndarray | None = None) -> Segmentation:
     """Segment one top view (see the module docstring); ``instance_mask`` (H, W int, 0 = none)
-    replaces the clustering when given."""
+    replaces the clustering when given; ``distortion`` (OpenCV order) is the lens's, removed from rays."""
     if colour is None or colour.shape[:2] != depth.shape:
         raise PerceptionError("the top view needs a colour image registered to its depth image")
     pts, cols, pix = depth_to_cloud(depth, K, depth_scale, depth_min_m=depth_min_m, depth_max_m=depth_max_m,
-                                    colour=colour, stride=config.depth_stride)
+                                    colour=colour, stride=config.depth_stride, distortion=distortion)
     world = apply(T_world_camera, pts)
     plane = fit_table_plane(world, threshold_m=config.plane_threshold_m, iterations=config.plane_iterations)
     above = plane.height(world) > config.min_height_m
     target_mask = np.zeros(depth.shape, bool) if target_mask is None else np.asarray(target_mask, bool)
-    in_target = target_mask[pix[:, 0], pix[:, 1]] & above
-    seg = Segmentation(plane, None, [], int(target_mask.sum()), int(in_target.sum()), tuple(depth.shape))
-    seg.target = _target_observation(seg, world[in_target], pix[in_target], target_mask, K, T_world_camera, config)
+    surface = _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion)
+    in_target = surface[pix[:, 0], pix[:, 1]] & above
+    seg = Segmentation(plane, None, [], int(target_mask.sum()), int(in_target.sum()), tuple(depth.shape),
+                       target_surface=surface)
+    seg.target = _target_observation(seg, world[in_target], pix[in_target], target_mask, K, T_world_camera, config,
+                                     distortion)
     rest = above & ~target_mask[pix[:, 0], pix[:, 1]]
     if instance_mask is not None:
         labels = instance_mask[pix[rest, 0], pix[rest, 1]].astype(np.int64)
@@ -214,7 +236,7 @@ def segment_top_view(depth: np.ndarray, colour: np.ndarray, K: np.ndarray, depth
         sel = labels == lab
         seg.objects.append(describe(f"object_{k + 1}", world[rest][sel], pix[rest][sel], plane))
     seg.objects.extend(unseen_objects(depth, colour, target_mask, seg, world[plane_inliers(world, plane, config)],
-                                      K, T_world_camera, config))
+                                      K, T_world_camera, config, distortion))
     _mark_occluders(seg, target_mask, pts[:, 2], pix, in_target)
     return seg
 
@@ -224,7 +246,7 @@ def plane_inliers(world: np.ndarray, plane: TablePlane, config: DeclutterConfig)
 
 
 def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, K, T_world_camera,
-                   config: DeclutterConfig) -> list[ObjectObservation]:
+                   config: DeclutterConfig, distortion=None) -> list[ObjectObservation]:
     """Objects without depth (transparent): pixels with no depth over the seen table whose colour is not
     that of the nearest object with depth (a grazing side or a specular patch keeps its object's colour;
     a transparent object shows the scene behind it, tinted)."""
@@ -247,7 +269,7 @@ def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, 
         pixels = np.argwhere(labels == k)
         if len(pixels) < config.min_unseen_pixels:
             continue
-        on_plane = _rays_on_plane(pixels.astype(float), K, T_world_camera, seg.plane)
+        on_plane = _rays_on_plane(pixels.astype(float), K, T_world_camera, seg.plane, distortion)
         if np.mean(np.all((on_plane[:, :2] >= lo) & (on_plane[:, :2] <= hi), axis=1)) < 0.9:
             continue  # beyond the table: background
         found.append(describe(f"unseen_{len(found) + 1}", on_plane, pixels, seg.plane, has_depth=False,
@@ -276,7 +298,17 @@ def _mark_occluders(seg: Segmentation, target_mask: np.ndarray, z_cam: np.ndarra
             obs.covers_target = bool(np.nanmedian(z) < target_z)
 
 
-def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, config) -> ObjectObservation | None:
+def _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion) -> np.ndarray:
+    """(H, W) bool: target mask pixels (full resolution) whose depth lies above the table, in patches."""
+    pts, _, pix = depth_to_cloud(np.where(target_mask, depth, 0), K, depth_scale, distortion=distortion)
+    above = plane.height(apply(T_world_camera, pts)) > config.min_height_m
+    returns = np.zeros(depth.shape, bool)
+    returns[pix[above, 0], pix[above, 1]] = True
+    return surface_patches(returns)
+
+
+def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, config,
+                        distortion=None) -> ObjectObservation | None:
     """The target from its depth points, or from its mask when it has too little depth."""
     if seg.target_mask_pixels < config.min_target_pixels:
         return None
@@ -285,6 +317,6 @@ def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, con
     seg.notes.append(f"the target has {len(points)} depth points for {seg.target_mask_pixels} mask pixels: "
                      "placed from its mask on the table plane, height unknown")
     mask_pixels = np.argwhere(target_mask)
-    on_plane = _rays_on_plane(mask_pixels.astype(float), K, T_world_camera, seg.plane)
+    on_plane = _rays_on_plane(mask_pixels.astype(float), K, T_world_camera, seg.plane, distortion)
     return describe("target", on_plane, mask_pixels, seg.plane, is_target=True, has_depth=False,
                     height_m=float("nan"))

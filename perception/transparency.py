@@ -3,7 +3,8 @@
 The target's box in the colour image (its mask's pixels) against the box of the
 mask pixels that have valid depth: an opaque target returns depth almost
 everywhere it is seen, so the boxes agree (IoU near 1); a transparent one returns
-none, a specular one loses patches, so the IoU drops. Below the threshold the
+none of its own (glass shows the table behind it, or a scatter of glass/background
+mixes: neither counts), a specular one loses patches, so the IoU drops. Below the threshold the
 target is called transparent (or specular), and exploration should trust touches
 over views.
 """
@@ -13,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.errors import PerceptionError
+
+SURFACE_PATCH_PX = 3  # a surface returns depth in patches this wide; glass's mixed returns are a sparse scatter
 
 
 @dataclass(frozen=True)
@@ -49,14 +52,32 @@ def box_iou(a, b) -> float:
     return inter / float(area(a) + area(b) - inter)
 
 
-def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: float) -> TransparencyResult:
-    """IoU of the target's colour box and its valid-depth box; transparent when below ``threshold``."""
+def surface_patches(returns: np.ndarray) -> np.ndarray:
+    """Pixels (H, W bool) of ``returns`` that lie in patches of at least SURFACE_PATCH_PX squared: a
+    morphological opening. Glass returns a glass/background mix at a scatter of single pixels (a real
+    ToF camera's multipath through it); a surface returns whole patches."""
+    from scipy.ndimage import binary_opening
+
+    square = np.ones((SURFACE_PATCH_PX, SURFACE_PATCH_PX), bool)
+    return binary_opening(np.asarray(returns, bool), structure=square)
+
+
+def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: float, *,
+                        surface: np.ndarray | None = None) -> TransparencyResult:
+    """IoU of the target's colour box and the box of its own depth; transparent when below ``threshold``.
+
+    ``surface`` (H, W bool): the mask pixels whose depth lies above the table
+    (``Segmentation.target_surface``): glass returns the table behind it, which is not
+    the target's depth. Without it every reading counts. Either way only patches count
+    (``surface_patches``), not glass's scattered mixed returns.
+    """
     target_mask = np.asarray(target_mask, bool)
     if target_mask.shape != np.shape(depth):
         raise PerceptionError(f"target mask {target_mask.shape} and depth image {np.shape(depth)} differ in size")
     colour_box = mask_box(target_mask)
     if colour_box is None:
         raise PerceptionError("the target mask is empty: transparency needs the target in view")
-    depth_box = mask_box(target_mask & (np.asarray(depth) > 0))
+    returns = np.asarray(depth) > 0 if surface is None else np.asarray(surface, bool)
+    depth_box = mask_box(surface_patches(target_mask & returns))
     iou = box_iou(colour_box, depth_box)
     return TransparencyResult(iou, iou < threshold, colour_box, depth_box, threshold)

@@ -23,7 +23,8 @@ def segment(config, frame, T_world_camera, truth, **kw):
     mask = truth.instance == truth.object_names.index("target") + 1
     return segment_top_view(frame.depth, frame.colour, config.camera.intrinsics.K(), frame.depth_scale, T_world_camera,
                             mask, config.declutter, depth_min_m=config.camera.depth_min_m,
-                            depth_max_m=config.camera.depth_max_m, **kw), mask
+                            depth_max_m=config.camera.depth_max_m,
+                            distortion=config.camera.intrinsics.distortion, **kw), mask
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +76,9 @@ def test_transparency_of_an_opaque_and_a_transparent_target():
         cell = cell_with(config, target_box(material=material))
         frame, T_wc, truth = top_view(cell, config)
         mask = truth.instance == truth.object_names.index("target") + 1
-        results[material] = assess_transparency(mask, frame.depth, config.declutter.transparency_iou_threshold)
         seg, _ = segment(config, frame, T_wc, truth)
+        results[material] = assess_transparency(mask, frame.depth, config.declutter.transparency_iou_threshold,
+                                                surface=seg.target_surface)
         assert seg.target is not None and seg.target.has_depth == (material == "opaque")
     # grazing sides lose some depth: high, not perfect
     assert not results["opaque"].transparent and results["opaque"].iou > 0.75

@@ -94,7 +94,7 @@ def observe(devices: DeclutterDevices, config: CellConfig, selector: TargetSelec
     mask = selector.mask(frame.colour)
     seg = segment_top_view(frame.depth, frame.colour, devices.camera.intrinsics().K(), frame.depth_scale,
                            T_world_camera, mask, config.declutter, depth_min_m=config.camera.depth_min_m,
-                           depth_max_m=config.camera.depth_max_m)
+                           depth_max_m=config.camera.depth_max_m, distortion=config.camera.intrinsics.distortion)
     return frame, T_world_camera, mask, seg
 
 
@@ -220,8 +220,8 @@ def _declutter_loop(rnd: _Round, result: DeclutterResult) -> None:
         frame, T_world_camera, mask, seg, graph, order = rnd.step(index)
         if index == 0:
             result.first_plan = order
-            result.transparency = assess_transparency(mask, frame.depth,
-                                                      config.declutter.transparency_iou_threshold).to_json()
+            result.transparency = assess_transparency(mask, frame.depth, config.declutter.transparency_iou_threshold,
+                                                      surface=seg.target_surface).to_json()
             files.write_graph(rnd.out, "graph", frame, seg, graph, order, T_world_camera,
                               devices.camera.intrinsics().K())
         files.write_json(rnd.out / f"graph_{index:02d}.json", {**graph_to_json(graph), "plan": order})
