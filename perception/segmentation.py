@@ -34,6 +34,7 @@ from core.polygons import convex_footprint
 TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, see _top_height)
 OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
 OCCLUSION_MIN_PX = 3
+TABLE_TINT_TOLERANCE = 0.5  # of colour_tolerance: a transparent object's tint over the table
 MIN_TARGET_DEPTH_POINTS = 3  # a mostly covered target is still placed from the sliver that shows
 
 
@@ -235,8 +236,9 @@ def segment_top_view(depth: np.ndarray, colour: np.ndarray, K: np.ndarray, depth
     for k, lab in enumerate(keep):
         sel = labels == lab
         seg.objects.append(describe(f"object_{k + 1}", world[rest][sel], pix[rest][sel], plane))
-    seg.objects.extend(unseen_objects(depth, colour, target_mask, seg, world[plane_inliers(world, plane, config)],
-                                      K, T_world_camera, config, distortion))
+    table = plane_inliers(world, plane, config)
+    seg.objects.extend(unseen_objects(depth, colour, target_mask, seg, world[table], cols[table], K, T_world_camera,
+                                      config, distortion))
     _mark_occluders(seg, target_mask, pts[:, 2], pix, in_target)
     return seg
 
@@ -245,11 +247,13 @@ def plane_inliers(world: np.ndarray, plane: TablePlane, config: DeclutterConfig)
     return np.abs(plane.height(world)) < config.plane_threshold_m
 
 
-def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, K, T_world_camera,
+def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, table_colours, K, T_world_camera,
                    config: DeclutterConfig, distortion=None) -> list[ObjectObservation]:
-    """Objects without depth (transparent): pixels with no depth over the seen table whose colour is not
-    that of the nearest object with depth (a grazing side or a specular patch keeps its object's colour;
-    a transparent object shows the scene behind it, tinted)."""
+    """Objects without depth of their own (transparent): pixels over the seen table that belong to no object
+    with depth and whose colour is neither that of the nearest such object (a grazing side, a specular
+    patch or an invalidated edge keeps its object's colour) nor the table's (a table pixel without depth).
+    A transparent object shows the scene behind it tinted, and its depth is holes, the table behind it or
+    a scatter of glass/background mixes, so its depth is not used at all."""
     from scipy import ndimage
 
     if not seg.all_objects or len(table_points) < 3:
@@ -261,7 +265,10 @@ def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, 
     chroma = colour.astype(float) / np.maximum(colour.astype(float).sum(axis=-1, keepdims=True), 1.0)
     _, (ri, ci) = ndimage.distance_transform_edt(~seen, return_indices=True)
     foreign = np.abs(chroma - chroma[ri, ci]).max(axis=-1) > config.colour_tolerance
-    candidates = (depth == 0) & foreign & ~target_mask
+    table_chroma = np.median(table_colours / np.maximum(table_colours.sum(axis=1, keepdims=True), 1.0), axis=0)
+    # Stricter than between objects: a tint over the table shifts its chromaticity less than a new colour.
+    not_table = np.abs(chroma - table_chroma).max(axis=-1) > TABLE_TINT_TOLERANCE * config.colour_tolerance
+    candidates = ~seen & foreign & not_table & ~target_mask
     labels, n = ndimage.label(candidates)
     lo, hi = table_points[:, :2].min(axis=0), table_points[:, :2].max(axis=0)
     found = []
