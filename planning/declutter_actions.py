@@ -1,9 +1,11 @@
 """Grasp and push actions that remove one object in the declutter phase.
 
 Pure geometry on what the top view saw (world frame, m); every candidate is
-checked for IK reachability of the UR5 and for collision of its links with the
-table and the other objects' boxes (``planning.kinematics``), and for the fingers'
-clearance from the other objects' clouds.
+checked for IK reachability of the UR5 and for collision of its links and gripper
+body with the table and the other objects' boxes (``planning.kinematics``), for the
+fingers' clearance from the other objects' clouds, and, when the context carries the
+arm's safety envelope, against that envelope (floor slab, static obstacles, tool
+points), so that ``SafeArm`` never refuses a plan this module kept.
 
 - Grasp: top-down and antipodal. The jaws close along a horizontal axis ``c``;
   the object's footprint must be narrower along ``c`` than the stroke allows, and
@@ -27,6 +29,7 @@ from core.polygons import contains, convex_footprint, intersection_area, polygon
 from core.transforms import invert, make_T
 from planning.collision import Box, table_box
 from planning.kinematics import RobotModel
+from planning.touches import _body_clear
 
 GRASP_TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 90.0)
 PUSH_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
@@ -37,6 +40,10 @@ TABLE_MARGIN_M = 0.03  # a pushed object stays this far inside the table's edge
 MIN_TIP_Z_M = 0.004
 CONTACT_BAND_M = 0.006  # footprint points this close to a jaw's extreme count as its contact  # fingertips never go lower above the table
 LIFT_M = 0.15  # a grasped object is lifted this far above its grasp
+MIN_GRIP_M = 0.012  # a grasp made shallower to keep the gripper body clear still holds this much of the object
+# The envelope's tool box over the fingers' whole stroke (config/safety_limits.py): against the scene's
+# objects the fingers are checked where they really go (``_points_in_finger``), not over the stroke.
+STROKE_BOX = "fingers"
 
 
 @dataclass(frozen=True)
@@ -72,6 +79,7 @@ class ActionContext:
     workspace: WorkspaceBox
     table_size_xy: tuple[float, float]
     q_seed: np.ndarray
+    envelope: object | None = None  # planning.envelope.Envelope of the UR5 (SafeArm.envelope)
 
     def T_base_tool0(self, T_world_gripper: np.ndarray) -> np.ndarray:
         return invert(self.T_world_base) @ T_world_gripper @ invert(self.T_tool0_gripper)
@@ -108,21 +116,30 @@ def reachable(poses: list[np.ndarray], ctx: ActionContext, obstacles: list[Box])
         solution = ctx.model.ik(ctx.T_base_tool0(T), q_seed=q, n_seeds=4)
         if not solution.success:
             return False, f"no IK solution at gripper position {np.round(T[:3, 3], 3).tolist()}"
-        if ctx.model.in_collision(solution.q, obstacles):
+        if _collides(ctx.model, solution.q, obstacles):
             return False, f"the arm collides at gripper position {np.round(T[:3, 3], 3).tolist()}"
+        if not _body_clear(ctx.envelope, [solution.q]):
+            return False, f"the safety envelope refuses gripper position {np.round(T[:3, 3], 3).tolist()}"
         q = solution.q
     return True, ""
 
 
+def _collides(model: RobotModel, q, obstacles: list[Box]) -> bool:
+    """Self-collision, or a link or tool box in an obstacle; the stroke box counts against the table only."""
+    scene = {b.name for b in obstacles[1:]}
+    return any(not (a == STROKE_BOX and b in scene) for a, b in model.collision_report(q, obstacles).pairs)
+
+
 def obstacle_boxes(others, ctx: ActionContext) -> list[Box]:
-    """The table and each other object's upright bounding box, in the UR5 base frame."""
+    """The table (first) and each other object's upright bounding box, in the UR5 base frame; a box's top
+    is the object's top (``height_m``, robust to depth noise) plus FINGER_MARGIN_M."""
     T_base_world = invert(ctx.T_world_base)
     boxes = [table_box(0.0, ctx.table_size_xy[0] / 2, ctx.table_size_xy[1] / 2).expressed_in(T_base_world)]
     for o in others:
         if not len(o.points) or not np.isfinite(o.height_m):
             continue
         lo, hi = o.points.min(axis=0), o.points.max(axis=0)
-        hi[2], lo[2] = max(hi[2], 0.002), 0.0
+        hi[2], lo[2] = max(o.height_m + FINGER_MARGIN_M, 0.002), 0.0
         half = np.maximum((hi - lo) / 2, 1e-3)
         boxes.append(Box(o.name, half, T_base_world @ make_T(np.eye(3), (lo + hi) / 2)))
     return boxes
@@ -171,6 +188,23 @@ def grasp_candidates(obj, ctx: ActionContext):
         yield c, c * mid_c + x * 0.5 * (lo + hi), width
 
 
+def _body_clear_tip_z(centre, c, others, ctx: ActionContext) -> float:
+    """Lowest fingertip height (m) that keeps the gripper body (finger length above the tips, body_size_xy_m
+    wide, its y along the closing axis ``c``) above every neighbour under it, with two finger margins
+    (``obstacle_boxes`` already adds one to each top)."""
+    g = ctx.gripper
+    x = np.array([c[1], -c[0]])  # the gripper's x with its z pointing down (gripper_down)
+    half_x, half_c = g.body_size_xy_m[0] / 2 + FINGER_MARGIN_M, g.body_size_xy_m[1] / 2 + FINGER_MARGIN_M
+    floor = 0.0
+    for o in others:
+        if not len(o.points) or not np.isfinite(o.height_m):
+            continue
+        d = o.points[:, :2] - centre
+        if np.any((np.abs(d @ x) <= half_x) & (np.abs(d @ c) <= half_c)):
+            floor = max(floor, o.height_m + 2 * FINGER_MARGIN_M - g.finger.length)
+    return floor
+
+
 def _contact_interval(fp: np.ndarray, band: np.ndarray, x: np.ndarray) -> tuple[float, float]:
     """(min, max) along ``x`` of the footprint vertices in a contact band."""
     along = fp[band] @ x
@@ -183,13 +217,18 @@ def plan_grasp(obj, others, ctx: ActionContext) -> tuple[ActionPlan | None, str]
     if not np.isfinite(obj.height_m):
         return None, f"{obj.name}: its height is unknown (no depth), a grasp cannot be placed"
     top = obj.height_m
-    tip_z = max(top - min(cfg.grasp_depth_m, 0.7 * top), MIN_TIP_Z_M)
+    nominal_tip_z = max(top - min(cfg.grasp_depth_m, 0.7 * top), MIN_TIP_Z_M)
     clutter = _other_points(others)
     obstacles = obstacle_boxes(others, ctx)
     why = f"{obj.name}: wider than the {cfg.grasp_max_width_m * 1000:.0f} mm grasp limit along every axis tried"
     for c, centre, width in grasp_candidates(obj, ctx):
         open_w = min(g.stroke_m, width + cfg.grasp_margin_m)
         x = np.array([-c[1], c[0]])
+        tip_z = max(nominal_tip_z, _body_clear_tip_z(centre, c, others, ctx))
+        if tip_z > top - min(MIN_GRIP_M, 0.7 * top):
+            why = (f"{obj.name}: the gripper body clears its neighbours only with the fingertips at "
+                   f"{tip_z * 1000:.0f} mm, too shallow on a {top * 1000:.0f} mm object")
+            continue
         blocked = False
         for side in (1.0, -1.0):
             finger_xy = centre + side * c * (open_w / 2 + g.finger.thickness / 2)

@@ -132,7 +132,7 @@ class _Round:
         c = self.config
         return ActionContext(self.devices.ur5.model, self.devices.T_world_ur5_base, self.devices.T_tool0_gripper,
                              c.gripper, c.declutter, c.ur5.workspace, tuple(c.geometry.table.size_xy),
-                             self.devices.ur5.joint_state().q)
+                             self.devices.ur5.joint_state().q, self.devices.ur5.envelope)
 
     def order(self, graph) -> list[str]:
         if self.policy == "largest_first":
