@@ -15,12 +15,15 @@ def sim_config(**declutter):
 
 
 def cell_with(config, *objects) -> SimCell:
-    """A SimCell whose world holds only the table and ``objects`` (every device sees the new world)."""
+    """A SimCell whose world holds only the table and ``objects`` (every device and both arms' contact
+    models see the new world)."""
     cell = SimCell(config, 0)
     world = world_with(*objects)
     cell.world = world
     for device in (cell.camera, cell.gripper, *cell.tactile):
         device.world = world
+    for arm in (cell.ur5, cell.panda):  # their contact models (issue 11) check the bodies against the world
+        arm.contact.world = world
     return cell
 
 
