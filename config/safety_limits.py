@@ -46,7 +46,7 @@ class SafetyLimits:
     """
 
     arm: str
-    robot: str  # "ur5" or "panda": which kinematic model
+    robot: str  # which kinematic model: "panda" or the UR model ("ur5", "ur5e", ... as ``ur5.model``)
     workspace: Box
     T_world_base: np.ndarray
     tool_points: tuple[tuple[str, tuple[float, float, float]], ...]
@@ -130,7 +130,7 @@ def ur5_safety_limits(config: CellConfig) -> SafetyLimits:
     ur5 = config.ur5
     points = _ur5_tool_points(config)
     lim = ur5.joint_limits
-    return SafetyLimits("ur5", "ur5", ur5.workspace, config.geometry.T_world_ur5_base.matrix(), points, lim.q_min,
+    return SafetyLimits("ur5", ur5.model, ur5.workspace, config.geometry.T_world_ur5_base.matrix(), points, lim.q_min,
                         lim.q_max, lim.dq_max, ur5.max_tcp_speed_m_s, 1.0 / ur5.rtde_frequency_hz,
                         max_contact_force_n=ur5.max_contact_force_n, ddq_max=lim.ddq_max, dddq_max=lim.dddq_max,
                         tool_boxes=_ur5_tool_boxes(config), obstacles=floor_and_obstacles(config, ur5.workspace),

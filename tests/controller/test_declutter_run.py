@@ -112,11 +112,6 @@ def test_grasp_executed_through_the_devices_closes_on_the_object(tmp_path):
     assert record.held is True and record.steps_done[-1] == "release"
 
 
-OBJECT_MOTION = pytest.mark.xfail(strict=True, reason="awaits issue 11: the simulated world does not yet carry "
-                                  "grasped objects or move pushed ones")
-
-
-@OBJECT_MOTION
 @pytest.mark.parametrize("kind", ["grasp", "push"])
 def test_an_action_moves_the_right_object_and_only_it(kind):
     config = sim_config()
