@@ -84,15 +84,28 @@ def flange_gravity(config, T_base_flange: np.ndarray) -> np.ndarray:
     return T_world_camera[:3, :3].T @ np.array([0.0, 0.0, -1.0])
 
 
+def pinhole_frame(rec, i: int):
+    """Frame ``i`` of a Recording as (depth raw, colour) with the lens distortion removed: the tracker
+    and the overlays project through the pinhole ``K`` (perception.undistort)."""
+    from perception.undistort import undistorter
+
+    frame = rec.load(i)
+    lens = undistorter(rec.intrinsics.K(), rec.intrinsics.distortion, frame.depth.shape)
+    if lens is None:
+        return frame.depth, frame.colour
+    return lens.depth(frame.depth), None if frame.colour is None else lens.colour(frame.colour)
+
+
 def recording_inputs(rec, gravity, keypoints=None, config=None):
-    """FrameInputs of every frame of a Recording; ``gravity`` fixed, or None to use each flange pose."""
+    """FrameInputs of every frame of a Recording (lens distortion removed); ``gravity`` fixed, or None to
+    use each flange pose."""
     from perception.tactile_log import FrameInput
 
     if keypoints is not None and len(keypoints) != len(rec.frames):
         raise ConfigError(f"the keypoints hold {len(keypoints)} frames, the recording {len(rec.frames)}; "
                           "give the keypoints of this recording")
     for i, entry in enumerate(rec.frames):
-        frame = rec.load(i)
+        depth, colour = pinhole_frame(rec, i)
         if gravity is not None:
             g = gravity
         elif entry.T_base_flange is not None and config is not None:
@@ -100,7 +113,7 @@ def recording_inputs(rec, gravity, keypoints=None, config=None):
         else:
             raise ConfigError(f"frame {i} of {rec.path} has no flange pose to take gravity from; give --gravity "
                               "GX GY GZ (camera frame) or gravity_camera in the first-pose file")
-        yield FrameInput(entry.t_ns * 1e-9, frame.depth.astype(np.float64) / rec.depth_scale, g, frame.colour,
+        yield FrameInput(entry.t_ns * 1e-9, depth.astype(np.float64) / rec.depth_scale, g, colour,
                          None if keypoints is None else keypoints[i])
 
 
@@ -113,9 +126,6 @@ def run_recording(path: Path, model: np.ndarray, T_first: np.ndarray, gravity, *
     rec = Recording.open(Path(path))
     if not rec.frames:
         raise ConfigError(f"{path}: the recording holds no frames")
-    if rec.intrinsics.distortion and any(rec.intrinsics.distortion):
-        raise ConfigError(f"{path}: the intrinsics carry lens distortion, which the tracker's pinhole projection "
-                          "ignores; undistort the frames first")
     bar = ProgressBar(len(rec.frames)) if progress else None
     run = run_log(recording_inputs(rec, gravity, keypoints, config), model, rec.intrinsics.K(), T_first,
                   seed=seed, surface=surface, progress=bar)
@@ -136,7 +146,7 @@ def write_outputs(out: Path, run, rec) -> dict:
     picks = np.unique(np.linspace(0, len(run.poses) - 1, min(STRIP_FRAMES, len(run.poses))).round().astype(int))
     K = rec.intrinsics.K()
     write_strip(out / "tactile_log_strip.png",
-                [overlay(rec.load(int(i)).colour, log.model, run.poses[i], sta_labels[i], K) for i in picks])
+                [overlay(pinhole_frame(rec, int(i))[1], log.model, run.poses[i], sta_labels[i], K) for i in picks])
     summary = {"frames": len(run.poses), "points": len(log.model), "fps": round(run.fps, 2),
                "dominant_object_type": None if dominant is None else TYPE_NAMES[dominant],
                "points_per_type_sta": {TYPE_NAMES[k]: int((final == k).sum()) for k in range(len(TYPE_NAMES))}}
