@@ -46,7 +46,7 @@ class SafetyLimits:
     """
 
     arm: str
-    robot: str  # which kinematic model: "panda" or the UR model ("ur5", "ur5e", ... as ``ur5.model``)
+    robot: str  # "ur5" or "panda": which kinematic model
     workspace: Box
     T_world_base: np.ndarray
     tool_points: tuple[tuple[str, tuple[float, float, float]], ...]
@@ -63,6 +63,7 @@ class SafetyLimits:
     tool_boxes: tuple[BoxSpec, ...] = ()
     obstacles: tuple[BoxSpec, ...] = ()
     max_guarded_travel_m: float | None = None
+    ur_model: str = "ur5"  # the UR arm's model (config/ur_models.py) when robot is "ur5"
 
     def __post_init__(self):
         for name in ("T_world_base", "q_min", "q_max", "dq_max", "ddq_max", "dddq_max"):
@@ -130,11 +131,11 @@ def ur5_safety_limits(config: CellConfig) -> SafetyLimits:
     ur5 = config.ur5
     points = _ur5_tool_points(config)
     lim = ur5.joint_limits
-    return SafetyLimits("ur5", ur5.model, ur5.workspace, config.geometry.T_world_ur5_base.matrix(), points, lim.q_min,
+    return SafetyLimits("ur5", "ur5", ur5.workspace, config.geometry.T_world_ur5_base.matrix(), points, lim.q_min,
                         lim.q_max, lim.dq_max, ur5.max_tcp_speed_m_s, 1.0 / ur5.rtde_frequency_hz,
                         max_contact_force_n=ur5.max_contact_force_n, ddq_max=lim.ddq_max, dddq_max=lim.dddq_max,
                         tool_boxes=_ur5_tool_boxes(config), obstacles=floor_and_obstacles(config, ur5.workspace),
-                        max_guarded_travel_m=ur5.max_guarded_travel_m)
+                        max_guarded_travel_m=ur5.max_guarded_travel_m, ur_model=ur5.model)
 
 
 def panda_safety_limits(config: CellConfig) -> SafetyLimits:

@@ -33,7 +33,7 @@ def envelope_model(limits: SafetyLimits) -> RobotModel:
     boxes = [Box(b.name, np.asarray(b.half_extents), b.T_frame_box) for b in limits.tool_boxes]
     kw = dict(q_min=limits.q_min, q_max=limits.q_max, dq_max=limits.dq_max, tool_boxes=boxes)
     # The UR's own DH values (a UR5e is not a UR5): the envelope's IK must be the arm's.
-    return load_panda(**kw) if limits.robot == "panda" else load_ur5(model=limits.robot, **kw)
+    return load_panda(**kw) if limits.robot == "panda" else load_ur5(model=limits.ur_model, **kw)
 
 
 class Envelope:
