@@ -34,7 +34,7 @@ def _colliding_targets(model, limits, count: int, rng) -> list[np.ndarray]:
 def test_joint_targets_whose_links_hit_the_table_or_the_arm_are_refused(robot, sim_config):
     rng = np.random.default_rng(SEED)
     if robot == "ur5":
-        model, limits, home = load_ur5(), ur5_safety_limits(sim_config), UR5_HOME
+        model, limits, home = load_ur5(model=sim_config.ur5.model), ur5_safety_limits(sim_config), UR5_HOME
     else:
         model, limits, home = load_panda(), panda_safety_limits(sim_config), PANDA_HOME
     inner = RecordingArm(robot, model, home)
@@ -53,7 +53,7 @@ def test_joint_targets_whose_links_hit_the_table_or_the_arm_are_refused(robot, s
 
 
 def test_a_collision_names_the_links_and_the_obstacle(sim_config):
-    model = load_ur5()
+    model = load_ur5(model=sim_config.ur5.model)  # the arm the limits are for (a UR5e in the sim)
     limits = ur5_safety_limits(sim_config)
     table = table_box(0.0).expressed_in(invert(limits.T_world_base))
     rng = np.random.default_rng(SEED)
@@ -74,7 +74,7 @@ def test_a_linear_move_whose_fingertips_leave_the_box_between_its_end_points_is_
     """The flange stays put and turns 150 deg about world y: both end poses keep the fingertips
     6 cm over the table, but half way they point straight down, 2.5 cm into it."""
     limits = ur5_safety_limits(sim_config)
-    model = load_ur5()
+    model = load_ur5(model=sim_config.ur5.model)  # the arm the limits are for (a UR5e in the sim)
     T_base_world = invert(limits.T_world_base)
 
     def T_world_tool(down_x: float) -> np.ndarray:
