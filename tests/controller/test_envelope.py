@@ -34,7 +34,7 @@ def _colliding_targets(model, limits, count: int, rng) -> list[np.ndarray]:
 def test_joint_targets_whose_links_hit_the_table_or_the_arm_are_refused(robot, sim_config):
     rng = np.random.default_rng(SEED)
     if robot == "ur5":
-        model, limits, home = load_ur5(), ur5_safety_limits(sim_config), UR5_HOME
+        model, limits, home = load_ur5(model=sim_config.ur5.model), ur5_safety_limits(sim_config), UR5_HOME
     else:
         model, limits, home = load_panda(), panda_safety_limits(sim_config), PANDA_HOME
     inner = RecordingArm(robot, model, home)
@@ -53,7 +53,7 @@ def test_joint_targets_whose_links_hit_the_table_or_the_arm_are_refused(robot, s
 
 
 def test_a_collision_names_the_links_and_the_obstacle(sim_config):
-    model = load_ur5()
+    model = load_ur5(model=sim_config.ur5.model)  # the arm the limits are for (a UR5e in the sim)
     limits = ur5_safety_limits(sim_config)
     table = table_box(0.0).expressed_in(invert(limits.T_world_base))
     rng = np.random.default_rng(SEED)
