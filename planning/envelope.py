@@ -31,8 +31,9 @@ JOINT_SAMPLE_RAD = 0.02
 def envelope_model(limits: SafetyLimits) -> RobotModel:
     """The arm's kinematic model with the limits' joint range and its tool boxes attached."""
     boxes = [Box(b.name, np.asarray(b.half_extents), b.T_frame_box) for b in limits.tool_boxes]
-    kinds = {"model": limits.ur_model} if limits.robot == "ur5" else {}  # the arm the config names
-    return load(q_min=limits.q_min, q_max=limits.q_max, dq_max=limits.dq_max, tool_boxes=boxes, **kinds)
+    kw = dict(q_min=limits.q_min, q_max=limits.q_max, dq_max=limits.dq_max, tool_boxes=boxes)
+    # The UR's own DH values (a UR5e is not a UR5): the envelope's IK must be the arm's.
+    return load_panda(**kw) if limits.robot == "panda" else load_ur5(model=limits.ur_model, **kw)
 
 
 class Envelope:
