@@ -10,6 +10,7 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
+from config.calibration import apply_extrinsic_file
 from config.schema import CellConfig
 from core.errors import ConfigError
 
@@ -65,4 +66,4 @@ def parse_config(data: dict, source: str = "<dict>") -> CellConfig:
 
 def load_config(path: str | Path) -> CellConfig:
     """Read and validate a cell configuration file."""
-    return parse_config(read_yaml(Path(path)), str(path))
+    return apply_extrinsic_file(parse_config(read_yaml(Path(path)), str(path)), Path(path).parent)

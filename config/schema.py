@@ -11,6 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from config.base import Section
+from config.calibration import CalibrationConfig
 from config.operating import OperatingConfig
 from config.supervisor import SupervisorConfig
 from config.ur_models import ur_model
@@ -538,6 +539,7 @@ class CellConfig(Section):
     exploration: ExplorationConfig = ExplorationConfig()
     declutter: DeclutterConfig = DeclutterConfig()
     operating: OperatingConfig = OperatingConfig()
+    calibration: CalibrationConfig = CalibrationConfig()
 
     @model_validator(mode="after")
     def _pads_fit_fingers(self):
