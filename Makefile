@@ -5,7 +5,8 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 RUNS_DIR ?= runs
-SEED ?= 2
+SEED ?= 1
+CONFIG ?= config/sim_light.yaml
 
 .PHONY: run test bench-smoke clean
 
@@ -22,7 +23,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/cell run --sim --seed $(SEED) --runs-dir $(RUNS_DIR)
+	$(VENV)/bin/cell run --sim --config $(CONFIG) --seed $(SEED) --runs-dir $(RUNS_DIR)
 
 # pytest exits 5 when it collects no test: report it loudly but do not fail the run on it.
 test: $(STAMP)
