@@ -20,6 +20,19 @@ HOME_SPEED_SCALE = 0.3
 HOME_TIMEOUT_S = 30.0
 
 
+def home_arms(arms, homes: dict) -> None:
+    """Each connected arm to its home joints, in order (the UR5 first: it is the one near the objects)."""
+    errors = []
+    for arm in arms:
+        try:
+            if arm.connected:
+                arm.move_joints(homes[arm.name], speed_scale=HOME_SPEED_SCALE, timeout_s=HOME_TIMEOUT_S)
+        except Exception as exc:  # noqa: BLE001 - home what can be homed, report the rest
+            errors.append(f"{arm.name}: {exc}")
+    if errors:
+        raise CellError("safe home incomplete: " + "; ".join(errors))
+
+
 @dataclass
 class AssembledCell:
     """The devices; ``homes`` are the arms' safe joint positions (rad); ``extra_health`` adds
@@ -77,16 +90,7 @@ class AssembledCell:
             raise CellError("stop failed: " + "; ".join(errors))
 
     def safe_home(self) -> None:
-        """Each connected arm to its home joints, the UR5 first (it is the one near the objects)."""
-        errors = []
-        for arm in (self.ur5, self.panda):
-            try:
-                if arm.connected:
-                    arm.move_joints(self.homes[arm.name], speed_scale=HOME_SPEED_SCALE, timeout_s=HOME_TIMEOUT_S)
-            except Exception as exc:  # noqa: BLE001 - home what can be homed, report the rest
-                errors.append(f"{arm.name}: {exc}")
-        if errors:
-            raise CellError("safe home incomplete: " + "; ".join(errors))
+        home_arms((self.ur5, self.panda), self.homes)
 
     def close(self) -> None:
         with self._lock:

@@ -8,9 +8,8 @@ tell the two apart. Ground truth stays behind ``oracle`` (scoring and the report
 
 from config.schema import CellConfig
 from controller.assembly.arms import sim_arms
-from controller.assembly.cell import HOME_SPEED_SCALE, HOME_TIMEOUT_S
+from controller.assembly.cell import home_arms
 from controller.assembly.truth import truth_report
-from core.errors import CellError
 from drivers.interfaces import Health
 from sim_fakes.world import SceneTruth, SimCell
 
@@ -47,15 +46,7 @@ class DirectSimCell:
                 arm.stop()
 
     def safe_home(self) -> None:
-        errors = []
-        for arm in (self.ur5, self.panda):
-            try:
-                if arm.connected:
-                    arm.move_joints(self.homes[arm.name], speed_scale=HOME_SPEED_SCALE, timeout_s=HOME_TIMEOUT_S)
-            except Exception as exc:  # noqa: BLE001 - home what can be homed, report the rest
-                errors.append(f"{arm.name}: {exc}")
-        if errors:
-            raise CellError("safe home incomplete: " + "; ".join(errors))
+        home_arms((self.ur5, self.panda), self.homes)
 
     def close(self) -> None:
         if self._open:
