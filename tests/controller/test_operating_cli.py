@@ -33,7 +33,13 @@ def test_status_follow_shows_a_run_live_and_hold_resume_abort_act_on_it(sim_conf
     assert explore.in_step.wait(20)
     follow = subprocess.Popen([sys.executable, "-m", "controller.cli", "status", "--follow", "--json", "--until-final",
                                "--seconds", "60", *where], cwd=REPO, stdout=subprocess.PIPE, text=True)
+    seen: list[str] = []
+    reader = threading.Thread(target=lambda: seen.extend(follow.stdout), daemon=True)
+    reader.start()
     try:
+        # the follower must be watching before the first command, or it only ever sees the later states
+        wait_for(lambda: any('"execute"' in line for line in list(seen)), timeout_s=30,
+                 what="the follower's first status")
         hold = _cell("hold", "--json", *where)
         assert hold.returncode == 0 and json.loads(hold.stdout)["state"] == "holding", hold.stderr
         refused = _cell("reset", *where)
@@ -48,7 +54,9 @@ def test_status_follow_shows_a_run_live_and_hold_resume_abort_act_on_it(sim_conf
         assert json.loads(abort.stdout)["state"] == "aborting"
         gate.set()
         job.join(20)
-        out, _ = follow.communicate(timeout=30)
+        follow.wait(timeout=30)
+        reader.join(5)
+        out = "".join(seen)
     finally:
         gate.set()
         if follow.poll() is None:
