@@ -4,7 +4,6 @@ the reason; the bridge refuses to listen beyond loopback without mutual TLS; wit
 supervisor's certificate can command it."""
 
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ from planning.envelope import Envelope
 from sim_fakes.panda import SimBridgeProcess, free_tcp_endpoint
 from sim_fakes.world import PANDA_HOME
 from tests.panda_helpers import CONNECT_TIMEOUT_S, bridge_and_client
+from tests.pki_support import make_pki
 
 needs_openssl = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command")
 
@@ -96,24 +96,11 @@ def test_the_bridge_command_refuses_a_non_loopback_endpoint_without_tls(capsys):
     assert f"refuses to listen on {endpoint}" in err and "openssl" in err
 
 
-def _openssl(*args, cwd):
-    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True, timeout=30)
-
-
 @pytest.fixture(scope="module")
 def pki(tmp_path_factory):
     """A CA, the bridge's certificate for localhost, the supervisor's and an intruder's client certificates."""
-    d = tmp_path_factory.mktemp("pki")
-    _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "1",
-             "-subj", "/CN=cell-ca", cwd=d)
-    for name, san in (("bridge", "DNS:localhost,IP:127.0.0.1"), ("supervisor", "DNS:supervisor"),
-                      ("intruder", "DNS:intruder")):
-        _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{name}.key", "-out", f"{name}.csr",
-                 "-subj", f"/CN={name}", cwd=d)
-        (d / f"{name}.ext").write_text(f"subjectAltName={san}\n")
-        _openssl("x509", "-req", "-in", f"{name}.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
-                 "-out", f"{name}.pem", "-days", "1", "-extfile", f"{name}.ext", cwd=d)
-    return d
+    return make_pki(tmp_path_factory.mktemp("pki"), {"bridge": "DNS:localhost,IP:127.0.0.1", "supervisor": "DNS:supervisor",
+                                                      "intruder": "DNS:intruder"})
 
 
 def _tls_client(sim_config, bridge, pki, who: str, connect_timeout_s: float) -> PandaZenoh:

@@ -4,7 +4,6 @@ Certificates are made on the fly with the openssl command line; skipped without 
 """
 
 import shutil
-import subprocess
 import threading
 
 import pytest
@@ -12,27 +11,15 @@ import zenoh
 
 from drivers.zenoh_config import TlsFiles, peer_config
 from sim_fakes.panda import free_tcp_endpoint
+from tests.pki_support import make_pki
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command")
-
-
-def _openssl(*args, cwd):
-    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True, timeout=30)
 
 
 @pytest.fixture(scope="module")
 def pki(tmp_path_factory):
     """A CA, a bridge certificate for localhost and a supervisor client certificate."""
-    d = tmp_path_factory.mktemp("pki")
-    _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "1",
-             "-subj", "/CN=cell-ca", cwd=d)
-    for name, san in (("bridge", "DNS:localhost,IP:127.0.0.1"), ("supervisor", "DNS:supervisor")):
-        _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{name}.key", "-out", f"{name}.csr",
-                 "-subj", f"/CN={name}", cwd=d)
-        (d / f"{name}.ext").write_text(f"subjectAltName={san}\n")
-        _openssl("x509", "-req", "-in", f"{name}.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
-                 "-out", f"{name}.pem", "-days", "1", "-extfile", f"{name}.ext", cwd=d)
-    return d
+    return make_pki(tmp_path_factory.mktemp("pki"), {"bridge": "DNS:localhost,IP:127.0.0.1", "supervisor": "DNS:supervisor"})
 
 
 def _answers(endpoint: str, server_tls: TlsFiles, client_tls: TlsFiles) -> bool:
