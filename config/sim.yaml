@@ -22,6 +22,11 @@ ur5:
   workspace: {min: [-0.6, -0.6, -0.005], max: [0.6, 0.45, 0.8]}
   max_tcp_speed_m_s: 0.25
   max_contact_force_n: 15.0
+  # The fake controller shares this host's cores with the supervisor, the simulated world and its
+  # fakes: a 50 ms liveness limit and a 100 ms RTDE watchdog (the real cell's) trip on scheduling
+  # alone under load.
+  liveness_timeout_s: 0.5
+  watchdog_min_frequency_hz: 2.0
 panda:
   robot_ip: 172.16.0.2
   bridge_endpoint: tcp/127.0.0.1:7447
@@ -41,12 +46,18 @@ gripper:
   stroke_m: 0.140
   finger: {length: 0.065, width: 0.032, thickness: 0.014}
   finger_root_z_m: 0.16
+  # The fake Robotiq answers from the supervisor's own process (it moves the simulated jaws):
+  # a reply can wait for the interpreter for longer than the real gripper's 0.1 s.
+  modbus_timeout_s: 0.5
 tactile:
   - name: xela
     kind: xela
     transport: sim
     finger: left
     rate_hz: 100
+    # The simulated cell's tactile fakes stream from the supervisor's own process (world queries
+    # of ms each): a touch allows frames 100 ms old before it stops (the real cell: 3 periods).
+    stale_periods: 10
     pads:
       - {name: outer, face: outer, rows: 6, cols: 4, pitch_m: 0.0047}
       - {name: inner, face: inner, rows: 4, cols: 4, pitch_m: 0.0047}
@@ -56,6 +67,7 @@ tactile:
     transport: sim
     finger: right
     rate_hz: 1000
+    stale_periods: 100  # 100 ms, as the XELA above
     pads:
       - {name: outer, face: outer, rows: 3, cols: 3, pitch_m: 0.0065}
       - {name: inner, face: inner, rows: 3, cols: 3, pitch_m: 0.0065}

@@ -16,8 +16,6 @@ from controller.safety import SafeArm
 from core.errors import DeviceTimeout, SafetyStop
 from drivers.interfaces import TactileSensor
 
-# A tactile stream is stale when its newest frame is older than this many of its periods.
-STALE_PERIODS = 3
 AT_START_M = 1e-3  # the arm must stand this close to the touch's start pose
 
 
@@ -85,5 +83,5 @@ def guarded_touch(arm: SafeArm, sensors: list[TactileSensor], T_base_tool_start:
 
 
 def stale_after_s(sensor_configs) -> float:
-    """``STALE_PERIODS`` periods of the slowest of the configured tactile sensors (s)."""
-    return STALE_PERIODS * max(1.0 / s.rate_hz for s in sensor_configs)
+    """The longest ``stale_periods`` x period of the configured tactile sensors (s)."""
+    return max(s.stale_periods / s.rate_hz for s in sensor_configs)

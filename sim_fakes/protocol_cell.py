@@ -9,7 +9,17 @@ or the Contactile driver would ask for 1000 Hz). The fingers
 sit where the fake gripper's jaws are (``robotiq.width_m``), so closing the
 real driver on an object presses the simulated taxels. ``config()`` is the
 cell's configuration with ports and transports pointing at the fakes.
+
+With ``world_jaws`` (the supervisor's simulated cell) the fakes are fronts for the cell's
+own simulated devices: the fake Robotiq hands each goal to the cell's ``SimGripper`` (so a
+grasp through the real driver squeezes, holds and carries in the world), and each tactile
+fake streams the forces of the cell's own ``SimTactileSensor`` of that name (the same pad
+model, friction and saturation as the in-process cell). ``world_lock`` is held around every
+change the jaws make to the world.
 """
+
+import threading
+
 
 from config.hand_geometry import T_gripper_finger
 from config.schema import CellConfig
@@ -18,32 +28,52 @@ from sim_fakes.tactile import FakeContactile, FakeXelaServer, FakeXelaSlcan
 from sim_fakes.world import SimTactileSensor
 
 
+def _cached_forces(finger: SimTactileSensor, world):
+    """``finger.contact_forces`` computed again only when the finger or an object moved: a fake
+    streams 100 frames a second, mostly of a finger at rest, and each world query costs ms."""
+    cache = {"key": None, "forces": None}
+
+    def forces():
+        key = (world.version, finger.finger_pose().tobytes())
+        if key != cache["key"]:
+            cache["forces"], cache["key"] = finger.contact_forces(), key
+        return cache["forces"]
+
+    return forces
+
+
 class ProtocolCell:
     """Fakes wired to a ``SimCell`` (anything with config, world, clock and T_world_gripper())."""
 
     def __init__(self, cell, *, xela_transport: str = "can", time_scale: float = 1.0, max_rate_hz: int = 100,
-                 seed: int = 0):
+                 seed: int = 0, world_jaws: bool = False, world_lock=None):
         self.cell = cell
         c: CellConfig = cell.config
-        self.robotiq = FakeRobotiq(c.gripper, touching=world_touch_probe(cell.world, cell.T_world_gripper, c.gripper),
-                                   time_scale=time_scale)
+        self.world_lock = world_lock or threading.Lock()
+        if world_jaws:
+            self.robotiq = FakeRobotiq(c.gripper, jaws=cell.gripper, world_lock=self.world_lock, time_scale=time_scale)
+        else:
+            self.robotiq = FakeRobotiq(c.gripper, time_scale=time_scale,
+                                       touching=world_touch_probe(cell.world, cell.T_world_gripper, c.gripper))
         self.fingers, self.fakes, self._updates = {}, {}, {}
         sim = c.simulation
+        own = {s.name: s for s in cell.tactile} if world_jaws else {}
         for k, sensor in enumerate(c.tactile):
-            finger = SimTactileSensor(sensor, c.gripper.finger, cell.world, self._finger_pose(sensor.finger),
-                                      cell.clock, stiffness_n_per_m=sim.taxel_stiffness_n_per_m,
-                                      noise_n=0.0, seed=seed + k)
+            finger = own.get(sensor.name) or SimTactileSensor(
+                sensor, c.gripper.finger, cell.world, self._finger_pose(sensor.finger), cell.clock,
+                stiffness_n_per_m=sim.taxel_stiffness_n_per_m, noise_n=0.0, seed=seed + k)
             self.fingers[sensor.name] = finger
+            source = _cached_forces(finger, cell.world)
             rate = min(int(sensor.rate_hz), max_rate_hz)
             sensor = sensor.model_copy(update={"rate_hz": rate})
             if sensor.kind == "contactile":
-                fake = FakeContactile(sensor, finger.contact_forces, seed=seed + k)
+                fake = FakeContactile(sensor, source, seed=seed + k)
                 update = {"transport": "serial", "port": fake.port}
             elif xela_transport == "websocket":
-                fake = FakeXelaServer(sensor, finger.contact_forces, seed=seed + k)
+                fake = FakeXelaServer(sensor, source, seed=seed + k)
                 update = {"transport": "websocket", "websocket_url": fake.url}
             else:
-                fake = FakeXelaSlcan(sensor, finger.contact_forces, seed=seed + k)
+                fake = FakeXelaSlcan(sensor, source, seed=seed + k)
                 update = {"transport": "can", "can_interface": "slcan", "port": fake.port}
             self.fakes[sensor.name], self._updates[sensor.name] = fake, {**update, "rate_hz": rate}
 

@@ -8,7 +8,10 @@
 - the camera: the simulated RGB-D camera (the real one is a USB device on this host, behind
   the same ``RGBDCamera`` interface).
 ``ArmMirror`` copies both arms' reported joints into the ``SimCell``, so touches, grasps and
-views all act on one world. This object owns the child processes and the fakes and stops
+views all act on one world: the UR5's contact force goes back to the fake controller (which
+protective-stops on it), the fake Robotiq's goals are carried out by the world's jaws, and
+the tactile fakes stream the world's own taxel model. ``supervisor.sim_time_scale`` makes the
+fakes' programmed moves that much faster than real time; robot time is the world's clock. This object owns the child processes and the fakes and stops
 them on ``close()`` (also after a failed start, Ctrl-C or SIGTERM, through the supervisor).
 
 Ground truth stays behind ``oracle`` (``sim_fakes.world``'s objects), for scoring and the
@@ -16,18 +19,19 @@ report only; the phases never read it.
 """
 
 import socket
+import threading
 from pathlib import Path
 
 from config.schema import CellConfig
 from controller.assembly import arms
 from controller.assembly.cell import AssembledCell
-from controller.assembly.mirror import ArmMirror
+from controller.assembly.mirror import ArmMirror, MirrorLink
+from controller.assembly.sim_world import SimulatedWorld
 from controller.assembly.tactile import gripper, tactile_sensors
 from drivers.interfaces import Health
 from sim_fakes.panda import SimBridgeProcess
 from sim_fakes.protocol_cell import ProtocolCell
 from sim_fakes.ur5 import FakeURProcess
-from sim_fakes.world import SimCell
 
 RTDE_PORT = 30004
 CHILD_LIFETIME_S = 4 * 3600.0  # children end by themselves even if this process is killed -9
@@ -55,20 +59,26 @@ def _process_health(name: str, process) -> Health:
     return Health(True, "running")
 
 
-class SimulatedCell:
+class SimulatedCell(SimulatedWorld):
     """The ``CellDevices`` of ``cell run --sim``; ``oracle`` is the world's ground truth."""
 
     def __init__(self, config: CellConfig, seed: int, *, log_dir: Path, ur5_host: str | None = None):
-        self.config, self.seed, self.log_dir = config, seed, Path(log_dir)
-        self.sim = SimCell(config, seed)
-        self.oracle = self.sim.world  # scoring and reports only
-        self.protocol = ProtocolCell(self.sim, seed=seed)
+        super().__init__(config, seed)
+        self.log_dir = Path(log_dir)
+        self.time_scale = config.supervisor.sim_time_scale
+        self.world_lock = threading.Lock()
+        self.protocol = ProtocolCell(self.sim, seed=seed, world_jaws=True, world_lock=self.world_lock,
+                                     time_scale=self.time_scale)
         self.ur_host = ur5_host or free_loopback_host()
-        self.ur_process = FakeURProcess(self.ur_host, lifetime_s=CHILD_LIFETIME_S)
-        self.bridge = SimBridgeProcess(max_seconds=CHILD_LIFETIME_S, log_path=self.log_dir / "panda_bridge.log")
+        self.ur_process = FakeURProcess(self.ur_host, lifetime_s=CHILD_LIFETIME_S, model=config.ur5.model,
+                                        external_contact=True, time_scale=self.time_scale,
+                                        pstop_force_n=config.simulation.contact.ur5_protective_stop_force_n)
+        self.bridge = SimBridgeProcess(max_seconds=CHILD_LIFETIME_S, log_path=self.log_dir / "panda_bridge.log",
+                                       extra_args=("--time-scale", str(self.time_scale)))
         self.cell: AssembledCell | None = None
         self.mirror: ArmMirror | None = None
-        self._fakes_started = False
+        self._force_link = None
+        self._started: list[str] = []  # what start() opened, closed in reverse
 
     # devices as the phases see them
     @property
@@ -92,14 +102,18 @@ class SimulatedCell:
         return self.cell.camera
 
     def start(self) -> None:
+        """The world, the fakes and both child processes, then the real drivers connected to them."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.sim.__enter__()  # the mirrored arms, the jaws and the camera
+        self._started.append("world")
         self.protocol.__enter__()
-        self._fakes_started = True
+        self._started.append("fakes")
         self.bridge.start()
         self.ur_process.start()
+        self._force_link = self.ur_process.force_link()
         wired = self.protocol.config()
         self.cell = AssembledCell(
-            ur5=arms.ur5(wired, host=self.ur_host),
+            ur5=arms.ur5(wired, host=self.ur_host, remote_control_check=False),  # the fake is always remote
             panda=arms.panda(wired, endpoint=self.bridge.endpoint, key_prefix=self.bridge.key_prefix,
                              connect_timeout_s=max(wired.panda.connect_timeout_s, 30.0)),
             gripper=gripper(wired), tactile=tactile_sensors(wired), camera=self.sim.camera,
@@ -107,7 +121,12 @@ class SimulatedCell:
             extra_health={"fake UR controller": lambda: _process_health("fake UR controller", self.ur_process.proc),
                           "panda bridge": lambda: _process_health("panda bridge", self.bridge.process)})
         self.cell.start()
-        self.mirror = ArmMirror([(self.cell.ur5, self.sim.ur5), (self.cell.panda, self.sim.panda)]).start()
+        ur5_driver = self.cell.ur5.arm
+        self.mirror = ArmMirror(
+            [MirrorLink(self.cell.ur5, self.sim.ur5, on_force=self._force_link,
+                        paced_in_wall_time=lambda: ur5_driver.streaming),
+             MirrorLink(self.cell.panda, self.sim.panda)],
+            self.sim.clock, world_lock=self.world_lock, time_scale=self.time_scale).start()
 
     def health(self) -> dict[str, Health]:
         if self.cell is None:
@@ -130,8 +149,13 @@ class SimulatedCell:
             self.mirror.stop()
         if self.cell is not None:
             self.cell.close()
+        if self._force_link is not None:
+            self._force_link.close()
+            self._force_link = None
         self.ur_process.stop()
         self.bridge.terminate()
-        if self._fakes_started:
-            self._fakes_started = False
+        if "fakes" in self._started:
             self.protocol.__exit__(None, None, None)
+        if "world" in self._started:
+            self.sim.__exit__(None, None, None)
+        self._started.clear()

@@ -9,28 +9,19 @@ tell the two apart. Ground truth stays behind ``oracle`` (scoring and the report
 from config.schema import CellConfig
 from controller.assembly.arms import sim_arms
 from controller.assembly.cell import home_arms
-from controller.assembly.truth import truth_report
+from controller.assembly.sim_world import SimulatedWorld
 from drivers.interfaces import Health
-from sim_fakes.world import SceneTruth, SimCell
 
 
-class DirectSimCell:
+class DirectSimCell(SimulatedWorld):
     """The ``CellDevices`` of the in-process simulated cell."""
 
     def __init__(self, config: CellConfig, seed: int):
-        self.config, self.seed = config, seed
-        self.sim = SimCell(config, seed)
-        self.oracle = SceneTruth(self.sim)  # scoring and reports only
+        super().__init__(config, seed)
         self.ur5, self.panda = sim_arms(self.sim)
         self.gripper, self.tactile, self.camera = self.sim.gripper, self.sim.tactile, self.sim.camera
         self.homes = {"ur5": config.supervisor.ur5_home_q, "panda": config.supervisor.panda_home_q}
         self._open = False
-
-    @property
-    def target_mask_source(self):
-        from controller.phases.declutter.devices import sim_target_mask
-
-        return sim_target_mask(self.sim)
 
     def start(self) -> None:
         if not self._open:
@@ -52,6 +43,3 @@ class DirectSimCell:
         if self._open:
             self._open = False
             self.sim.__exit__(None, None, None)
-
-    def truth_report(self, results: dict, run_dir) -> dict:
-        return truth_report(self.oracle, results, run_dir)

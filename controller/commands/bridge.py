@@ -28,6 +28,8 @@ def register(subparsers) -> None:
     panda.add_argument("--no-realtime", action="store_true",
                        help="libfranka: RealtimeConfig.kIgnore (no real-time kernel; for bench tests only)")
     panda.add_argument("--camera", action="store_true", help="sim: serve camera captures too")
+    panda.add_argument("--time-scale", type=float, default=1.0,
+                       help="sim: simulated robot seconds per wall second (default 1)")
     panda.add_argument("--max-seconds", type=float, default=None, help="exit after this long (s)")
     panda.set_defaults(func=cmd_bridge_panda)
 
@@ -79,7 +81,7 @@ def _backend(args, config):
         from sim_fakes.panda import SimPandaBackend
 
         return SimPandaBackend(config, limits, servo_timeout_s=config.panda.servo_timeout_s,
-                               camera=args.camera), model
+                               camera=args.camera, time_scale=args.time_scale), model
     from drivers.panda import LibfrankaBackend
 
     return LibfrankaBackend(args.robot_ip or config.panda.robot_ip, limits,

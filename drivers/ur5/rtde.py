@@ -218,6 +218,12 @@ class UR5RTDEArm(Arm):
             time.sleep(POLL_S)
 
     # -- streaming ------------------------------------------------------------------------------
+    @property
+    def streaming(self) -> bool:
+        """A servoJ stream (paced by this process, at the RTDE rate) is active."""
+        stream = self.stream
+        return stream is not None and stream.active
+
     def servo_stream(self, speed_scale: float = 1.0) -> ServoStream:
         """A started servoJ stream (Ruckig inside, its velocity and acceleration limits scaled by
         ``speed_scale`` in (0, 1]); the caller steps it once per cycle."""

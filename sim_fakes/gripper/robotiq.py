@@ -10,22 +10,33 @@ Physics run every tick (``time_scale`` > 1 runs them faster than real time):
 - with rGTO set the jaws move towards rPR at the rSP speed; closing, they stop
   with gOBJ 2 where ``touching(width_m)`` first says both fingers touch an
   object (``world_touch_probe`` asks the simulated world); gOBJ 3 on arrival;
+- or, with ``jaws`` (the simulated cell's ``SimGripper``), the world's own jaw physics
+  decide: each new goal is handed to ``jaws.move`` (squeeze, hold, carry, release, in
+  simulated time), and the reported opening travels to where those jaws stopped, with
+  gOBJ 2 when they stopped on an object; so a grasp through the real driver carries the
+  object in the world exactly as in the in-process cell;
 - ``set_fault(code)`` latches a fault until rACT goes to 0; ``corrupt_replies``
   spoils the next replies (one byte flipped, CRC left as it was).
 """
 
 import struct
+import threading
+import time
 from typing import Callable
 
 import numpy as np
 
 from config.hand_geometry import T_gripper_finger, finger_box
 from config.schema import GripperConfig
+from core.errors import CellError
 from core.transforms import apply
+from drivers.interfaces import ObjectDetection
 from sim_fakes.pty_peer import PtyDevice
 
 COMMAND_ADDR, STATUS_ADDR = 0x03E8, 0x07D0
 MIN_SPEED_M_S = 0.030
+MIN_FORCE_N = 10.0
+JAW_REFUSED_FAULT = 0x05  # "action delayed": the jaws' physics refused the goal (see ``jaw_error``)
 MAX_TICK_S = 0.01
 
 
@@ -67,9 +78,16 @@ class FakeRobotiq(PtyDevice):
 
     def __init__(self, config: GripperConfig, *, touching: Callable[[float], bool] | None = None,
                  time_scale: float = 1.0, never_activates: bool = False, tick_hz: float = 500.0,
-                 link_path: str | None = None):
+                 link_path: str | None = None, jaws=None, world_lock=None):
+        """``jaws``/``world_lock``: the simulated gripper that does the physics, and the lock the
+        world's other writers (the arm mirror) hold while they change it."""
         super().__init__(tick_hz, name="robotiq", link_path=link_path)
         self.config, self.touching, self.time_scale = config, touching, time_scale
+        self.jaws, self.world_lock = jaws, world_lock
+        self._jaw_stop: tuple[float, bool] | None = None  # (width_m, on an object) of the jaws' last goal
+        self.jaw_error = ""
+        self.settle_wall_s: list[float] = []  # wall time of each goal's jaw physics (the fake's own cost)
+        self._goal_id = 0  # a settling worker's result counts only for the goal it was started for
         self.never_activates = never_activates
         self.command = bytearray(6)
         self.width_m = config.stroke_m
@@ -135,6 +153,7 @@ class FakeRobotiq(PtyDevice):
             self.gsta, self.gobj, self.fault = 0, 0, 0
         elif self.command[0] & 0x08:
             self.gobj = 0  # a new goal: moving until it is reached or blocked
+            self._jaw_stop, self._goal_id = None, self._goal_id + 1
 
     def status_bytes(self) -> bytes:
         action = self.command[0]
@@ -156,14 +175,23 @@ class FakeRobotiq(PtyDevice):
             self._activation_left_s -= dt
             if self._activation_left_s <= 0:
                 self.gsta, self.width_m = 3, self.config.stroke_m
+                if self.jaws is not None:
+                    with self.world_lock:
+                        self.jaws.activate()
         if self.gsta == 3 and self.command[0] & 0x08 and self.gobj == 0 and not self.fault:
             self._travel(dt)
         return b""
 
-    def _travel(self, dt: float) -> None:
+    def _goal(self) -> tuple[float, float]:
+        """The commanded opening (m) and speed (m/s)."""
         c = self.config
-        target = c.stroke_m * (1 - self.command[3] / 255)
-        speed = MIN_SPEED_M_S + self.command[4] / 255 * (c.max_speed_m_s - MIN_SPEED_M_S)
+        return (c.stroke_m * (1 - self.command[3] / 255),
+                MIN_SPEED_M_S + self.command[4] / 255 * (c.max_speed_m_s - MIN_SPEED_M_S))
+
+    def _travel(self, dt: float) -> None:
+        if self.jaws is not None:
+            return self._travel_with_jaws(dt)
+        target, speed = self._goal()
         left = min(abs(target - self.width_m), speed * dt)
         closing = target < self.width_m
         while left > 1e-12:  # contact checks every 0.5 mm: finer than a taxel pitch
@@ -175,3 +203,34 @@ class FakeRobotiq(PtyDevice):
                 return
         if abs(target - self.width_m) < 1e-9:
             self.width_m, self.gobj = target, 3
+
+    def _travel_with_jaws(self, dt: float) -> None:
+        """The jaws' physics settle each goal in a worker (simulated time; seconds of world
+        queries in clutter, which must not delay the Modbus replies); the reported opening
+        then travels to where they stopped at the commanded speed."""
+        target, speed = self._goal()
+        if self._jaw_stop is None:
+            self._jaw_stop = "settling"
+            force = MIN_FORCE_N + self.command[5] / 255 * (self.config.max_force_n - MIN_FORCE_N)
+            threading.Thread(target=self._settle,
+                             args=(self._goal_id, target, speed, min(force, self.config.max_force_n)),
+                             name="fake-robotiq-jaws", daemon=True).start()
+        if self._jaw_stop == "settling":
+            return
+        stop, on_object = self._jaw_stop
+        step = speed * dt
+        self.width_m = stop if abs(stop - self.width_m) <= step else self.width_m + np.sign(stop - self.width_m) * step
+        if self.width_m == stop:
+            self.gobj = 2 if on_object else 3
+
+    def _settle(self, goal_id: int, width_m: float, speed_m_s: float, force_n: float) -> None:
+        t0 = time.monotonic()
+        try:
+            with self.world_lock:
+                status = self.jaws.move(width_m, speed_m_s, force_n)
+            self.settle_wall_s.append(time.monotonic() - t0)
+        except CellError as exc:  # the jaws refused (not activated, outside limits): a latched fault
+            self.jaw_error, self.fault = str(exc), JAW_REFUSED_FAULT
+            return
+        if goal_id == self._goal_id:
+            self._jaw_stop = (status.width_m, status.object_detection == ObjectDetection.CONTACT_CLOSING)

@@ -44,9 +44,15 @@ class SimPandaBackend(PandaBackend):
     name = "sim"
 
     def __init__(self, config: CellConfig, limits: MotionLimits, *, servo_timeout_s: float,
-                 control_hz: float = 500.0, camera: bool = False, seed: int | None = None, world: bool = False):
+                 control_hz: float = 500.0, camera: bool = False, seed: int | None = None, world: bool = False,
+                 time_scale: float = 1.0):
+        """``time_scale``: simulated robot seconds per wall second (the control thread still ticks
+        at ``control_hz`` of wall time, each tick advancing the arm ``time_scale / control_hz`` s)."""
         super().__init__(limits, servo_timeout_s=servo_timeout_s)
-        self.config, self.dt, self.camera_enabled = config, 1.0 / control_hz, camera
+        if not 0 < time_scale <= 50:
+            raise ValueError(f"time_scale={time_scale}: give a factor in (0, 50]")
+        self.config, self.wall_dt, self.camera_enabled = config, 1.0 / control_hz, camera
+        self.dt = self.wall_dt * time_scale  # simulated seconds per tick
         self.seed = config.simulation.seed if seed is None else seed
         lim = config.panda.joint_limits
         self._fk_model = load_panda(q_min=lim.q_min, q_max=lim.q_max, dq_max=lim.dq_max)
@@ -95,9 +101,9 @@ class SimPandaBackend(PandaBackend):
     def _loop(self) -> None:
         next_t = time.monotonic()
         while not self._stop.is_set():
-            next_t += self.dt
+            next_t += self.wall_dt
             late = time.monotonic() - next_t
-            if late > CATCH_UP_TICKS * self.dt:
+            if late > CATCH_UP_TICKS * self.wall_dt:
                 next_t = time.monotonic()  # a long stall: the simulated arm pauses with it
             self._tick()
             self._stop.wait(max(0.0, next_t - time.monotonic()))

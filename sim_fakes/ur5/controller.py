@@ -13,12 +13,13 @@ stdout once listening and logs to stderr.
 Fault port (default 29990, one text line per request, one line back):
 ``state`` (JSON), ``drop S`` (reset every connection and refuse new ones for S s),
 ``stall S`` (stop reading and writing for S s; 0 = until ``resume``), ``resume``,
-``pstop``, ``estop``, ``estop_release``, ``unlock_delay S``, ``quit``.
+``pstop``, ``estop``, ``estop_release``, ``unlock_delay S``, ``force FX FY FZ`` (with
+``--external-contact``: the contact force on the arm, N in its base frame, judged from the
+next tick on: the simulated world lives in the process that mirrors this arm), ``quit``.
 Protocol coverage and fault behaviour: docs/ur5.md.
 """
 
 import argparse
-import ctypes
 import json
 import os
 import re
@@ -38,6 +39,7 @@ from sim_fakes.ur5.dashboard import WELCOME, answer
 RTDE_PORT, DASHBOARD_PORT, SCRIPT_PORT, FAULT_PORT = 30004, 29999, 30003, 29990
 MAX_CATCHUP_TICKS = 5  # after a late wake-up, run at most this many ticks before re-phasing
 CONTROL_DROP_DELAY_NS = 150_000_000  # see _drop
+PARENT_CHECK_NS = 200_000_000
 MAX_BACKLOG_BYTES = 1 << 20  # a client this far behind in reading is dropped
 _PROGRAM_END = re.compile(r"^end[ \t\r]*$", re.MULTILINE)
 
@@ -71,6 +73,8 @@ class FakeURServer:
         self.dropped_until_ns: int | None = None
         self._control_drop: tuple[int, list] | None = None  # (when, control-interface links) of a drop
         self.quit = False
+        self.parent_pid: int | None = None  # set: exit when that process is gone (see watch_parent)
+        self._parent_check_ns = 0
         self.fault_listener = self._listen(fault_port)
         self.sel.register(self.fault_listener, selectors.EVENT_READ, ("accept", "fault"))
         self._open_listeners()
@@ -130,6 +134,8 @@ class FakeURServer:
             return
         conn.outbuf = conn.outbuf[sent:]
         if len(conn.outbuf) > MAX_BACKLOG_BYTES:
+            print(f"fake_ur_controller: dropped a {conn.kind} client {len(conn.outbuf)} bytes behind in reading",
+                  file=sys.stderr)
             self._close(conn)
         elif conn.outbuf and not self.stalled:
             self.sel.modify(conn.sock, selectors.EVENT_READ | selectors.EVENT_WRITE, ("conn", conn))
@@ -239,6 +245,10 @@ class FakeURServer:
             self.ctrl.emergency_stop()
         elif verb == "estop_release":
             self.ctrl.release_emergency_stop()
+        elif verb == "force":
+            if len(words) != 4 or self.ctrl.external_force is None:
+                return "error: force takes FX FY FZ (N), and only with --external-contact"
+            self.ctrl.external_force[:] = [float(w) for w in words[1:]]
         elif verb == "unlock_delay":
             self.ctrl.pstop_unlock_delay_s = arg
         elif verb == "quit":
@@ -308,6 +318,20 @@ class FakeURServer:
                 values.append(cache[name])
             self._send(conn, wire.frame(Package.DATA_PACKAGE, conn.out_recipe.pack(values)))
 
+    def watch_parent(self) -> None:
+        """Exit when the process that started this one dies. Not PR_SET_PDEATHSIG: that fires
+        when the parent's starting *thread* ends, and the supervisor starts its cell from a
+        worker thread that ends once the cell is up."""
+        self.parent_pid = os.getppid()
+
+    def _check_parent(self, now: int) -> None:
+        if self.parent_pid is None or now < self._parent_check_ns:
+            return
+        self._parent_check_ns = now + PARENT_CHECK_NS
+        if os.getppid() != self.parent_pid:  # re-parented: the parent is gone
+            print("fake_ur_controller: parent process gone, exiting", file=sys.stderr)
+            self.quit = True
+
     def serve(self) -> None:
         next_tick = time.monotonic_ns()
         while not self.quit:
@@ -329,19 +353,12 @@ class FakeURServer:
             if ticks and not self.stalled:
                 self._broadcast()
             self._expire_faults(now)
+            self._check_parent(now)
             if self.deadline_ns is not None and now > self.deadline_ns:
                 print("fake_ur_controller: lifetime over, exiting", file=sys.stderr)
                 self.quit = True
         for conn in list(self.conns):
             self._close(conn)
-
-
-def _exit_with_parent() -> None:
-    """Ask the kernel to SIGTERM this process when its parent dies (Linux prctl)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
 
 
 def _world_contact(seed: int | None) -> dict:
@@ -373,19 +390,30 @@ def main(argv: list[str] | None = None) -> int:
                    help="the arm it plays: RTDE rate (CB3 125 Hz, e-Series 500 Hz), versions, kinematics")
     p.add_argument("--world-seed", type=int, default=None,
                    help="check the arm against the simulated cell of this seed (protective stop, TCP force)")
+    p.add_argument("--external-contact", action="store_true",
+                   help="the contact force comes from the fault port's `force` (a world in another process)")
+    p.add_argument("--pstop-force-n", type=float, default=None,
+                   help="with --external-contact: the force limit of a protective stop (N, default 50)")
+    p.add_argument("--time-scale", type=float, default=1.0,
+                   help="simulated robot seconds per wall second for programmed moves (default 1)")
     args = p.parse_args(argv)
-    if args.exit_with_parent:
-        _exit_with_parent()
     if args.rt_priority > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
         except (PermissionError, OSError) as e:
             print(f"fake_ur_controller: SCHED_FIFO not permitted ({e}); running normally", file=sys.stderr)
+    if args.external_contact and args.world_seed is not None:
+        p.error("--external-contact and --world-seed both give the contact force: choose one")
+    contact = {"external_contact": True} if args.external_contact else _world_contact(args.world_seed)
+    if args.external_contact and args.pstop_force_n is not None:
+        contact["protective_stop_force_n"] = args.pstop_force_n
     ctrl = FakeURController(model=args.model, pstop_unlock_delay_s=args.pstop_unlock_delay_s,
-                            **_world_contact(args.world_seed))
+                            time_scale=args.time_scale, **contact)
     ctrl.remote_control = not args.local_mode
     server = FakeURServer(args.host, ctrl,
                           fault_port=args.fault_port, lifetime_s=args.lifetime_s, mute=args.mute)
+    if args.exit_with_parent:
+        server.watch_parent()
     signal.signal(signal.SIGTERM, lambda *_: setattr(server, "quit", True))
     signal.signal(signal.SIGINT, lambda *_: setattr(server, "quit", True))
     print("ready", flush=True)

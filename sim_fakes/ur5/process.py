@@ -26,7 +26,8 @@ class FakeURProcess:
 
     def __init__(self, host: str, *, lifetime_s: float = 120.0, pstop_unlock_delay_s: float = 0.2,
                  mute: bool = False, rt_priority: int = 0, fault_port: int = FAULT_PORT, model: str = "ur5e",
-                 local_mode: bool = False, world_seed: int | None = None):
+                 local_mode: bool = False, world_seed: int | None = None, external_contact: bool = False,
+                 pstop_force_n: float | None = None, time_scale: float = 1.0):
         self.host, self.fault_port = host, fault_port
         self.args = ["--host", host, "--model", model, "--fault-port", str(fault_port), "--lifetime-s", str(lifetime_s),
                      "--pstop-unlock-delay-s", str(pstop_unlock_delay_s), "--exit-with-parent"]
@@ -38,6 +39,12 @@ class FakeURProcess:
             self.args += ["--rt-priority", str(rt_priority)]
         if world_seed is not None:  # the arm meets the simulated cell of this seed
             self.args += ["--world-seed", str(world_seed)]
+        if external_contact:  # the arm meets a world mirrored elsewhere, which sends `force`
+            self.args.append("--external-contact")
+            if pstop_force_n is not None:
+                self.args += ["--pstop-force-n", str(pstop_force_n)]
+        if time_scale != 1.0:
+            self.args += ["--time-scale", str(time_scale)]
         self.proc: subprocess.Popen | None = None
         self.log_path = Path(tempfile.gettempdir()) / f"fake_ur_{host}_{os.getpid()}.log"
 
@@ -80,6 +87,10 @@ class FakeURProcess:
     def state(self) -> dict:
         return json.loads(self.command("state"))
 
+    def force_link(self, timeout_s: float = 0.5) -> "ForceLink":
+        """A kept-open fault-port connection that sends the arm's contact force (``--external-contact``)."""
+        return ForceLink(self.host, self.fault_port, timeout_s)
+
     def wait_for(self, predicate, timeout_s: float, what: str) -> dict:
         """Poll ``state`` until ``predicate(state)`` holds; AssertionError naming ``what`` on timeout."""
         deadline = time.monotonic() + timeout_s
@@ -117,3 +128,37 @@ class FakeURProcess:
 
     def __exit__(self, *exc):
         self.stop()
+
+
+class ForceLink:
+    """Sends ``force FX FY FZ`` (N, the arm's base frame) when it changed by more than
+    ``resolution_n`` or every ``refresh_s``: the world that judges contact lives in the
+    mirroring process, the protective stop in the fake controller, as on the real arm."""
+
+    def __init__(self, host: str, port: int, timeout_s: float = 0.5, *, resolution_n: float = 0.5,
+                 refresh_s: float = 0.1):
+        self.sock = socket.create_connection((host, port), timeout=timeout_s)
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.resolution_n, self.refresh_s = resolution_n, refresh_s
+        self._last, self._last_t = None, 0.0
+        self._rx = b""
+
+    def __call__(self, force_base) -> None:
+        now = time.monotonic()
+        f = [float(x) for x in force_base]
+        if self._last is not None and now - self._last_t < self.refresh_s and \
+                max(abs(a - b) for a, b in zip(f, self._last)) < self.resolution_n:
+            return
+        self.sock.sendall(f"force {f[0]:.3f} {f[1]:.3f} {f[2]:.3f}\n".encode())
+        while b"\n" not in self._rx:  # one reply line per request (socket timeout bounds the wait)
+            chunk = self.sock.recv(4096)
+            if not chunk:
+                raise ConnectionError("fake UR controller closed the force link")
+            self._rx += chunk
+        line, self._rx = self._rx.split(b"\n", 1)
+        if not line.startswith(b"ok"):
+            raise RuntimeError(f"fake UR controller refused the contact force: {line.decode()}")
+        self._last, self._last_t = f, now
+
+    def close(self) -> None:
+        self.sock.close()

@@ -28,22 +28,36 @@ SAFETY_BITS = {1: 1 << 0, 2: 1 << 1, 3: (1 << 2) | (1 << 10), 5: (1 << 4) | (1 <
 UR5_HOME = (np.pi / 2, -1.9, 1.9, -1.57, -1.5708, 0.0)  # the simulated cell's UR5 home
 
 
+REPRESS_N = 5.0  # with an external force: how much harder a press must get to stop the arm again
+
+
 class FakeURController:
     """A kinematic UR5 behind a PolyScope-5-like controller, advanced by ``tick()``."""
 
     def __init__(self, q0=UR5_HOME, *, model: str = "ur5e", pstop_unlock_delay_s: float = 5.0, contact=None,
-                 protective_stop_force_n: float = 50.0, contact_every: int = 5):
+                 protective_stop_force_n: float = 50.0, contact_every: int = 5, time_scale: float = 1.0,
+                 external_contact: bool = False):
         """``model`` (config/ur_models.py) sets the tick (its RTDE rate), versions and kinematics.
         ``contact(q)`` (optional) returns the contact force on the arm (N, base frame) at ``q``,
         judged every ``contact_every`` ticks: above ``protective_stop_force_n`` it protective-stops,
-        as the real controller's force limit does, and ``actual_TCP_force`` reports it."""
+        as the real controller's force limit does, and ``actual_TCP_force`` reports it.
+        ``external_contact``: the force is set from outside (``external_force``, N, base frame; the
+        fault port's ``force``) and judged every tick: the world is mirrored in another process.
+        ``time_scale`` (> 0): simulated robot seconds per wall second; the arm moves that much
+        per tick while the RTDE stream keeps the model's wall-clock rate."""
+        if not 0 < time_scale <= 50:
+            raise ValueError(f"time_scale={time_scale}: give a factor in (0, 50]")
+        self.time_scale = float(time_scale)
         self.arm = ur_model(model)
         self.dt, self.version = 1.0 / self.arm.max_rtde_hz, self.arm.controller_version
+        self.external_force = np.zeros(3) if external_contact else None
+        if external_contact:
+            contact, contact_every = (lambda q: self.external_force), 1
         self.contact, self.pstop_force_n, self.contact_every = contact, float(protective_stop_force_n), contact_every
         self.tcp_force = np.zeros(3)
         self.model = load_ur5(model=model)
         self.remote_control = True  # the pendant's Remote/Local mode (dashboard `is in remote control`)
-        self.motion = UR5Motion(self.model, q0, self.dt)
+        self.motion = UR5Motion(self.model, q0, self.dt * self.time_scale)
         self.regs = Registers()
         self.robot_mode, self.safety_mode, self.runtime_state = RUNNING, NORMAL, STOPPED
         self.script: ControlScript | None = None
@@ -74,8 +88,13 @@ class FakeURController:
             self.script.after_motion()
 
     def _judge_contact(self) -> None:
+        before = float(np.linalg.norm(self.tcp_force))
         self.tcp_force = np.asarray(self.contact(self.motion.q), float)
         force = float(np.linalg.norm(self.tcp_force))
+        if self.external_force is not None and before > self.pstop_force_n and force <= before + REPRESS_N:
+            # An external force is a report of the last mirrored pose: once stopped and unlocked the arm
+            # may back away from a contact that still reads high; only a harder press stops it again.
+            return
         if force > self.pstop_force_n and self.safety_mode == NORMAL:
             self.protective_stop(f"contact force {force:.1f} N above the {self.pstop_force_n:.0f} N force limit")
 

@@ -1,7 +1,9 @@
 """A fake Robotiq 2F-140: parallel jaws in simulated time that squeeze, hold and carry.
 
 Closing, the jaws travel at the commanded speed (0.5 mm steps in free air, 0.05 mm
-once a pad touches) and stop when the pads' contact force (``pads.py``, over the
+once a pad touches, but never shorter than the free jaw's clearance to the nearest object,
+up to 5 mm; once both press, steps that close 80 % of the remaining force by the
+measured squeeze stiffness, never below 0.05 mm) and stop when the pads' contact force (``pads.py``, over the
 whole inner faces, so a thin rod between taxel rows counts) reaches the commanded
 force on both fingers: they stop on the object's real surface, sunk in by the pads'
 compliance, and report ``CONTACT_CLOSING``. A jaw pressing alone pushes the object
@@ -19,7 +21,7 @@ import numpy as np
 from config.hand_geometry import T_gripper_finger
 from config.schema import GripperConfig
 from core.errors import DeviceError, SafetyStop
-from core.transforms import invert
+from core.transforms import apply, invert
 from drivers.interfaces import Gripper, GripperStatus, Health, ObjectDetection
 from sim_fakes.world.clock import SimClock
 from sim_fakes.world.pads import pad_load, pad_samples
@@ -29,6 +31,7 @@ from sim_fakes.world.world import World
 STEP_M = 0.0005  # jaw travel per check in free air
 CONTACT_STEP_M = 0.00005  # once a pad touches: the pads' compliance is resolved to 0.05 mm
 PAD_PITCH_M = 0.002
+GAP_STEP_MAX_M = 0.005  # largest jump of a free jaw towards the object its clearance allows
 
 
 class SimGripper(Gripper):
@@ -101,14 +104,31 @@ class SimGripper(Gripper):
         direction = np.sign(self._target_w - self.width_m)
         self._detection = ObjectDetection.AT_POSITION
         touching = False
+        gap = None  # the free jaws' clearance to the nearest object (m), when one is free
+        squeeze = None  # (width, the weaker jaw's force) of the last step with both pads pressed
+        stiffness = None  # N per m of closing, measured from the last two such steps
         while abs(self._target_w - self.width_m) > 1e-9:
-            step = min(CONTACT_STEP_M if touching else STEP_M, abs(self._target_w - self.width_m))
+            step = CONTACT_STEP_M if touching else STEP_M
+            if gap is not None:  # a jaw in free air cannot meet anything sooner than its clearance
+                step = float(np.clip(gap, step, GAP_STEP_MAX_M))
+            if stiffness is not None:  # both pads press: close 80 % of the remaining force at once
+                step = float(np.clip(0.8 * (self._force_n - squeeze[1]) / stiffness, CONTACT_STEP_M, STEP_M))
+            step = min(step, abs(self._target_w - self.width_m))
             self.width_m += direction * step
             self.clock.advance(step / self._speed)
             if direction > 0:
                 continue
             left, right, owner = self.jaw_forces()
             touching = max(left, right) > 0
+            weaker = min(left, right)
+            free = [f for f, force in (("left", left), ("right", right)) if force <= 0]
+            gap = min(self._clearance(f) for f in free) if free else None
+            if weaker > 0:
+                if squeeze is not None and weaker > squeeze[1] and squeeze[0] > self.width_m:
+                    stiffness = (weaker - squeeze[1]) / (squeeze[0] - self.width_m)
+                squeeze = (self.width_m, weaker)
+            else:
+                squeeze = stiffness = None
             if min(left, right) >= max(self._force_n, 1e-3) and owner >= 0:
                 self._detection = ObjectDetection.CONTACT_CLOSING
                 self._grip(self.world.objects[owner], min(left, right))
@@ -116,6 +136,11 @@ class SimGripper(Gripper):
             if owner >= 0 and max(left, right) >= self._force_n and min(left, right) == 0:
                 self._push_along(owner, step, left > 0)
         self.squeezed = None
+
+    def _clearance(self, finger: str) -> float:
+        """Distance (m) from the finger's inner face to the nearest object; 0 once it touches."""
+        face = apply(self.T_world_finger(finger), self._samples.points)
+        return max(float(self.world.signed_distance(face)[0].min()), 0.0)
 
     def _push_along(self, owner: int, step: float, by_left: bool) -> None:
         """One jaw alone on a light object pushes it towards the other jaw by the jaw step."""

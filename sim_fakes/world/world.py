@@ -94,6 +94,7 @@ class World:
         self.seed = seed
         self._scene = None
         self._geometry_owner = np.zeros(0, dtype=np.int64)
+        self.version = 0  # counts object moves: readers may cache what they computed from the poses
 
     def object(self, name: str) -> SimObject:
         for obj in self.objects:
@@ -109,6 +110,7 @@ class World:
         """Move an object (a push or a grasp); ray-casting geometry is rebuilt lazily."""
         self.object(name).T_world_object = np.asarray(T_world_object, float).copy()
         self._scene = None
+        self.version += 1
 
     def cast_rays(self, rays: np.ndarray, *, exclude_materials: tuple[str, ...] = ()) -> dict:
         """Cast (N,6) rays (origin, unit direction; world frame) at the posed objects.

@@ -19,6 +19,9 @@ from planning.declutter_actions import ActionPlan
 
 GRIPPER_SPEED_M_S = 0.1
 GRIPPER_FORCE_N = 60.0
+# A full close takes 1.4 s on the 2F-140 (140 mm at 0.1 m/s); the simulated jaws settle in the
+# supervisor's own process and take longer on a loaded host: the bound stops a stuck gripper only.
+GRIPPER_TIMEOUT_S = 10.0
 MOVE_SPEED_SCALE = 0.5
 LINEAR_SPEED_SCALE = 0.2
 MOVE_TIMEOUT_S = 30.0
@@ -56,12 +59,13 @@ def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRe
     last_pose = None
     for step in plan.steps:
         if step.kind == "gripper":
-            status = devices.gripper.move(step.width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N)
+            status = devices.gripper.move(step.width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N, timeout_s=GRIPPER_TIMEOUT_S)
             if plan.kind == "grasp" and step.label == "close":
                 record.held = status.object_detection == ObjectDetection.CONTACT_CLOSING
                 if not record.held:
                     record.note = f"the jaws closed to {status.width_m * 1000:.1f} mm without stopping on the object"
-                    devices.gripper.move(plan.steps[0].width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N)
+                    devices.gripper.move(plan.steps[0].width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N,
+                                         timeout_s=GRIPPER_TIMEOUT_S)
                     if last_pose is not None:
                         withdraw = last_pose.copy()
                         withdraw[2, 3] += WITHDRAW_M

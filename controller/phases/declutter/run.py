@@ -10,6 +10,7 @@ way stays (docs/declutter.md).
 """
 
 import time
+import traceback
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -204,6 +205,7 @@ def run_declutter(devices: DeclutterDevices, config: CellConfig, out_dir, *, pol
     except Exception as exc:  # noqa: BLE001 - a supervisor phase ends with a reason, never a traceback
         devices.hold()
         result.outcome, result.reason = Outcome.HELD, f"internal error {type(exc).__name__}: {exc}".splitlines()[0]
+        (out / "internal_error.txt").write_text(traceback.format_exc())  # for whoever fixes it
     result.views = rnd.views
     result.wall_s = time.monotonic() - t0
     files.write_json(out / "result.json", result.to_json())
