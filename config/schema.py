@@ -246,7 +246,7 @@ class TactileSensorConfig(Section):
     baseline_samples: Annotated[int, Field(ge=1)] = 100
     rate_hz: PositiveFloat = 100.0
     # A guarded touch stops when the newest frame is older than this many periods.
-    stale_periods: Annotated[int, Field(ge=1, le=50)] = 3
+    stale_periods: Annotated[int, Field(ge=1, le=1000)] = 3
     # Transport details (added with the tactile drivers; defaults fit the seed cell).
     # XELA raw CAN: python-can interface and channel ("" = use ``port``), CAN bit rate,
     # the board id of the start frame (std id 0x200|board) and the serial baud rate of
