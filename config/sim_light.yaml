@@ -98,3 +98,7 @@ operating:
   # plain TCP on loopback only: the real cell uses tls/ endpoints with `cell certs` certificates.
   enabled: true
   listen: ["tcp/127.0.0.1:7460"]
+supervisor:
+  # The fakes run programmed moves (UR5 moveJ/moveL, Panda moves, the gripper) 3x faster than real
+  # time; guarded touches keep their speed (the driver paces them). Reports give robot and wall time.
+  sim_time_scale: 3.0

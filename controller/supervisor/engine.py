@@ -11,6 +11,7 @@ for an operator (or, when ``run(hold_exits=True)``, returns Held to its caller).
 import queue
 import threading
 import time
+import traceback
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -244,6 +245,8 @@ class Supervisor:
                 outcome = "interrupted"
             except Exception as exc:  # noqa: BLE001 - a failed phase holds the cell with its reason
                 outcome, error = "failed", exc
+                if not isinstance(exc, CellError):  # a defect, not a device or safety event: keep its trace
+                    self.record.write_log(f"{phase.name}-{attempt}-traceback.txt", traceback.format_exc())
             finally:
                 try:
                     phase.exit(ctx)

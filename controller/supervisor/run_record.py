@@ -152,6 +152,12 @@ class RunRecord:
         atomic_write(path, buf.getvalue())
         return path
 
+    def write_log(self, name: str, text: str) -> Path:
+        """A diagnostic file under ``logs/`` (tracebacks of defects; child process logs live there too)."""
+        path = self.path / "logs" / name
+        atomic_write(path, text.encode())
+        return path
+
     def mark_done(self, phase: str, summary: dict) -> None:
         """Record ``phase`` as done: its outputs are already on disk; this file makes it so."""
         atomic_write(self.phase_dir(phase) / DONE, to_json(summary).encode())

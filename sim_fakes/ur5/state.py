@@ -89,7 +89,7 @@ class FakeURController:
 
     def _judge_contact(self) -> None:
         before = float(np.linalg.norm(self.tcp_force))
-        self.tcp_force = np.asarray(self.contact(self.motion.q), float)
+        self.tcp_force = np.array(self.contact(self.motion.q), float)  # a copy: the source may be updated in place
         force = float(np.linalg.norm(self.tcp_force))
         if self.external_force is not None and before > self.pstop_force_n and force <= before + REPRESS_N:
             # An external force is a report of the last mirrored pose: once stopped and unlocked the arm

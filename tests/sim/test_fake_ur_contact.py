@@ -64,3 +64,34 @@ def test_over_rtde_the_driver_sees_the_protective_stop(sim_config):
             assert fake.state()["safety_mode"] == PROTECTIVE_STOP
         finally:
             arm.close()
+
+
+def test_an_external_contact_force_protective_stops_and_a_lighter_one_lets_the_arm_back_away():
+    """The supervisor's simulated cell judges contact in its own world and sends the force here."""
+    ctrl = FakeURController(external_contact=True, protective_stop_force_n=50.0)
+    ctrl.external_force[:] = [0.0, 0.0, 20.0]
+    ctrl.tick(0)
+    assert ctrl.safety_mode == NORMAL and ctrl.output("actual_TCP_force")[2] == 20.0
+    ctrl.external_force[:] = [0.0, 0.0, 80.0]
+    ctrl.tick(0)
+    assert ctrl.safety_mode == PROTECTIVE_STOP
+    ctrl.pstop_unlock_delay_s = 0.0
+    ctrl.unlock_protective_stop()
+    ctrl.tick(0)  # the same report again: the arm, unlocked, may back away from that contact
+    assert ctrl.safety_mode == NORMAL
+    ctrl.external_force[:] = [0.0, 0.0, 90.0]  # pressed harder: stopped again
+    ctrl.tick(0)
+    assert ctrl.safety_mode == PROTECTIVE_STOP
+
+
+def test_the_force_link_reaches_the_fake_controller_process():
+    with fake_controller(HOST, external_contact=True, pstop_force_n=30.0) as fake:
+        link = fake.force_link()
+        try:
+            link([0.0, 0.0, 10.0])
+            assert fake.state()["safety_mode"] == NORMAL
+            link([0.0, 0.0, 45.0])
+            state = fake.wait_for(lambda s: s["safety_mode"] == PROTECTIVE_STOP, 2.0, "protective stop")
+            assert any("45.0 N above the 30 N" in e for e in state["events"])
+        finally:
+            link.close()
