@@ -32,6 +32,9 @@ panda:
   bridge_endpoint: tcp/127.0.0.1:7447
   key_prefix: cell/panda
   state_rate_hz: 200
+  # The simulated bridge shares this host's cores with the supervisor (the reconstruction network
+  # takes both for a moment): a state is stale after 1 s here, 0.25 s on the real cell.
+  state_timeout_s: 1.0
   joint_limits:
     q_min: [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]
     q_max: [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]
@@ -56,8 +59,8 @@ tactile:
     finger: left
     rate_hz: 100
     # The simulated cell's tactile fakes stream from the supervisor's own process (world queries
-    # of ms each): a touch allows frames 100 ms old before it stops (the real cell: 3 periods).
-    stale_periods: 10
+    # of ms each): a touch allows frames 250 ms old before it stops (the real cell: 3 periods).
+    stale_periods: 25
     pads:
       - {name: outer, face: outer, rows: 6, cols: 4, pitch_m: 0.0047}
       - {name: inner, face: inner, rows: 4, cols: 4, pitch_m: 0.0047}
@@ -67,7 +70,7 @@ tactile:
     transport: sim
     finger: right
     rate_hz: 1000
-    stale_periods: 100  # 100 ms, as the XELA above
+    stale_periods: 250  # 250 ms, as the XELA above
     pads:
       - {name: outer, face: outer, rows: 3, cols: 3, pitch_m: 0.0065}
       - {name: inner, face: inner, rows: 3, cols: 3, pitch_m: 0.0065}

@@ -45,6 +45,7 @@ class ArmMirror:
         self.time_scale, self.period_s = float(time_scale), period_s
         self.errors = 0
         self.last_error = ""
+        self.step_s = 0.0  # wall time of the last copy
         self._last_q: dict[int, np.ndarray] = {}
         self._last_t: float | None = None
         self._stop = threading.Event()
@@ -85,9 +86,15 @@ class ArmMirror:
             self.clock.advance(wall_dt * factor)
 
     def _run(self) -> None:
-        while not self._stop.wait(self.period_s):
+        wait = self.period_s
+        while not self._stop.wait(wait):
+            t0 = time.monotonic()
             try:
                 self.step()
             except Exception as exc:  # noqa: BLE001 - a stale source is the supervisor's health watch's job
                 self.errors += 1
                 self.last_error = f"{type(exc).__name__}: {exc}"
+            # A copy near objects costs ~10 ms of contact queries: rest at least as long as it took, so
+            # the drivers' threads in this process (taxel readers, the servo stream) keep the interpreter.
+            self.step_s = time.monotonic() - t0
+            wait = max(self.period_s, self.step_s)

@@ -62,3 +62,29 @@ def test_a_grasp_in_the_simulated_cell_through_the_real_drivers(cell):
             touched = set(np.flatnonzero(frame.normalised >= xela_cfg.tau_f))
             assert touched and touched <= set(xela.layout.pad_taxels("inner"))  # only the gripping face
             assert contactile.latest().normalised[contactile.layout.pad_taxels("outer")].max() < ct_cfg.tau_f
+
+
+def test_with_the_worlds_jaws_a_grasp_through_the_real_driver_carries_the_object(cell):
+    """The supervisor's simulated cell: the fake Robotiq hands its goals to the world's jaws,
+    so the squeezed box is held and follows the arm when the arm moves."""
+    with ProtocolCell(cell, time_scale=5.0, world_jaws=True) as fakes:
+        config = fakes.config()
+        finger = config.gripper.finger
+        with RobotiqGripper(config.gripper) as gripper:
+            gripper.activate(timeout_s=2.0)
+            z = config.gripper.finger_root_z_m + finger.length / 2
+            shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.05,
+                               size_y=BOX_WIDTH_M, size_z=0.05)
+            cell.world.objects.append(SimObject("grasped", "clutter", shape, "opaque", np.ones(3), np.eye(4)))
+            cell.world.set_pose("grasped", cell.T_world_gripper() @ make_T(np.eye(3), [0.0, 0.0, z - 0.025]))
+            status = gripper.move(0.0, 0.2, 60.0, timeout_s=5.0)
+            assert status.object_detection == ObjectDetection.CONTACT_CLOSING
+            assert status.width_m == pytest.approx(cell.gripper.width_m, abs=0.001)  # the world's jaws decided
+            assert cell.gripper.held == "grasped"
+            before = cell.world.object("grasped").T_world_object[:3, 3].copy()
+            q = cell.ur5.joint_state().q.copy()
+            q[0] += 0.1
+            cell.ur5.mirror_to(q)  # the arm moves (as the mirror copies it from the driver)
+            assert np.linalg.norm(cell.world.object("grasped").T_world_object[:3, 3] - before) > 0.02
+            status = gripper.move(config.gripper.stroke_m, 0.2, 60.0, timeout_s=5.0)
+            assert cell.gripper.held is None and status.width_m == pytest.approx(config.gripper.stroke_m, abs=1e-3)
