@@ -28,6 +28,12 @@ from core.errors import CellError, ConfigError
 EXIT_CODES = {State.COMPLETE: 0, State.STOPPED: 4, State.ABORTED: 5, State.HELD: 3}
 
 
+# `cell run --sim` goes through the same driver code as the real cell; "direct" (the simulated
+# devices in this process, no fakes, no child processes) is for tests and quick experiments.
+SIM_STACKS = ("protocol", "direct")
+DEFAULT_SIM_STACK = "protocol"
+
+
 @dataclass
 class Job:
     """What the operator asked for; written as job.json so ``--resume`` repeats it exactly."""
@@ -35,7 +41,7 @@ class Job:
     sim: bool
     seed: int
     category: str | None = None  # the target's category (the reconstruction network's); sim: the scene's
-    stack: str = "direct"  # sim: "direct" (devices in process) or "protocol" (real client stacks, fakes)
+    stack: str = DEFAULT_SIM_STACK  # sim: "protocol" (real client stacks, fakes) or "direct" (in process)
 
 
 @dataclass
@@ -72,9 +78,11 @@ def open_record(config: CellConfig, job: Job, runs_dir: Path, resume: Path | Non
 
 
 def run_cycle(config: CellConfig, job: Job, *, runs_dir: Path, resume: Path | None = None,
-              build_devices=None, build_phases=None, interactive: bool | None = None) -> CycleOutcome:
+              build_devices=None, build_phases=None, interactive: bool | None = None,
+              on_supervisor=None) -> CycleOutcome:
     """Run one cycle; ``build_devices(config, job, run_dir)`` and ``build_phases(config, job, devices)``
-    default to the cell's own (``controller.assembly``, ``controller.phases``)."""
+    default to the cell's own (``controller.assembly``, ``controller.phases``). ``on_supervisor(sup,
+    devices)`` is called before the start (an embedding program's or a test's hook: listeners, commands)."""
     record, config, job = open_record(config, job, runs_dir, resume)
     if build_devices is None:
         from controller.assembly import build_cell as build_devices
@@ -91,6 +99,8 @@ def run_cycle(config: CellConfig, job: Job, *, runs_dir: Path, resume: Path | No
 
         sup = Supervisor(phases, devices, record, policies=policies(config), listeners=[progress],
                          on_complete=lambda s: write_report(s, config, job))
+        if on_supervisor is not None:
+            on_supervisor(sup, devices)
         previous = _handle_signals(sup)
         if interactive:
             read_commands(sys.stdin, sup)

@@ -66,6 +66,9 @@ class SafeArm(Arm):
     def health(self) -> Health:
         return self.arm.health()
 
+    def reconnect(self) -> None:
+        self.arm.reconnect()
+
     def require_connected(self) -> None:
         self.arm.require_connected()
 

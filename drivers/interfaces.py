@@ -49,6 +49,12 @@ class Device(ABC):
             self._connected = False
             self._close()
 
+    def reconnect(self) -> None:
+        """Reopen after a fault whose cause was fixed: close, then connect (drivers override this
+        where they have a better way, e.g. restarting their stream)."""
+        self.close()
+        self.connect()
+
     def health(self) -> Health:
         if not self._connected:
             return Health(ok=False, state="disconnected", detail=f"{self.name} is not connected")

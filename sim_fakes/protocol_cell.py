@@ -73,7 +73,9 @@ class ProtocolCell:
                 fake = FakeXelaServer(sensor, source, seed=seed + k)
                 update = {"transport": "websocket", "websocket_url": fake.url}
             else:
-                fake = FakeXelaSlcan(sensor, source, seed=seed + k)
+                # the supervisor's cell does not pace CAN frames on the wire: a 2 kHz fake thread in its
+                # process would take the interpreter from the drivers it serves
+                fake = FakeXelaSlcan(sensor, source, seed=seed + k, wire_paced=not world_jaws)
                 update = {"transport": "can", "can_interface": "slcan", "port": fake.port}
             self.fakes[sensor.name], self._updates[sensor.name] = fake, {**update, "rate_hz": rate}
 

@@ -77,6 +77,18 @@ class AssembledCell:
             out[name] = check()
         return out
 
+    def recover(self) -> None:
+        """Reconnect every device whose health is bad; the tactile streams restart with a new baseline."""
+        errors = []
+        for device in self.devices:
+            try:
+                if not device.health().ok:
+                    device.reconnect()
+            except Exception as exc:  # noqa: BLE001 - try every device, report what stays down
+                errors.append(f"{device.name}: {exc}")
+        if errors:
+            raise CellError("recovery incomplete: " + "; ".join(errors))
+
     def stop_motion(self) -> None:
         """Both arms' ``stop()`` (straight to their controllers); an error on one still stops the other."""
         errors = []

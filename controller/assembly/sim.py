@@ -70,15 +70,24 @@ class SimulatedCell(SimulatedWorld):
         self.protocol = ProtocolCell(self.sim, seed=seed, world_jaws=True, world_lock=self.world_lock,
                                      time_scale=self.time_scale)
         self.ur_host = ur5_host or free_loopback_host()
-        self.ur_process = FakeURProcess(self.ur_host, lifetime_s=CHILD_LIFETIME_S, model=config.ur5.model,
-                                        external_contact=True, time_scale=self.time_scale,
-                                        pstop_force_n=config.simulation.contact.ur5_protective_stop_force_n)
-        self.bridge = SimBridgeProcess(max_seconds=CHILD_LIFETIME_S, log_path=self.log_dir / "panda_bridge.log",
-                                       extra_args=("--time-scale", str(self.time_scale)))
+        self.ur_process = self._fake_ur()
+        self.bridge = self._bridge()
         self.cell: AssembledCell | None = None
         self.mirror: ArmMirror | None = None
         self._force_link = None
         self._started: list[str] = []  # what start() opened, closed in reverse
+
+    def _fake_ur(self, q0=None) -> FakeURProcess:
+        return FakeURProcess(self.ur_host, lifetime_s=CHILD_LIFETIME_S, model=self.config.ur5.model,
+                             external_contact=True, time_scale=self.time_scale, q0=q0,
+                             pstop_force_n=self.config.simulation.contact.ur5_protective_stop_force_n)
+
+    def _bridge(self, endpoint: str | None = None, key_prefix: str | None = None, q0=None) -> SimBridgeProcess:
+        extra = ("--time-scale", str(self.time_scale))
+        if q0 is not None:
+            extra += ("--q0", *(repr(float(v)) for v in q0))
+        return SimBridgeProcess(endpoint, key_prefix=key_prefix, max_seconds=CHILD_LIFETIME_S,
+                                log_path=self.log_dir / "panda_bridge.log", extra_args=extra)
 
     # devices as the phases see them
     @property
@@ -127,6 +136,22 @@ class SimulatedCell(SimulatedWorld):
                         paced_in_wall_time=lambda: ur5_driver.streaming),
              MirrorLink(self.cell.panda, self.sim.panda)],
             self.sim.clock, world_lock=self.world_lock, time_scale=self.time_scale).start()
+
+    def recover(self) -> None:
+        """Before a resume: bring back a child process that died (the simulated counterpart of the
+        technician restarting the controller), where the world's arm stands, then reconnect the
+        drivers whose health is bad."""
+        if self.ur_process.proc is None or self.ur_process.proc.poll() is not None:
+            self.ur_process.stop()
+            self.ur_process = self._fake_ur(q0=self.sim.ur5.joint_state().q).start()
+            if self._force_link is not None:
+                self._force_link.close()
+            self._force_link = self.ur_process.force_link()
+            self.mirror.links[0].on_force = self._force_link
+        if self.bridge.process is None or self.bridge.process.poll() is not None:
+            self.bridge = self._bridge(self.bridge.endpoint, self.bridge.key_prefix,
+                                       q0=self.sim.panda.joint_state().q).start()
+        self.cell.recover()
 
     def health(self) -> dict[str, Health]:
         if self.cell is None:

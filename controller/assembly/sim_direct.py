@@ -36,6 +36,9 @@ class DirectSimCell(SimulatedWorld):
             if arm.connected:
                 arm.stop()
 
+    def recover(self) -> None:
+        pass  # the in-process devices have no link to lose
+
     def safe_home(self) -> None:
         home_arms((self.ur5, self.panda), self.homes)
 

@@ -30,6 +30,8 @@ def register(subparsers) -> None:
     panda.add_argument("--camera", action="store_true", help="sim: serve camera captures too")
     panda.add_argument("--time-scale", type=float, default=1.0,
                        help="sim: simulated robot seconds per wall second (default 1)")
+    panda.add_argument("--q0", type=float, nargs=7, default=None, metavar="RAD",
+                       help="sim: joint positions at start (rad; default: the ready pose)")
     panda.add_argument("--max-seconds", type=float, default=None, help="exit after this long (s)")
     panda.set_defaults(func=cmd_bridge_panda)
 
@@ -81,7 +83,7 @@ def _backend(args, config):
         from sim_fakes.panda import SimPandaBackend
 
         return SimPandaBackend(config, limits, servo_timeout_s=config.panda.servo_timeout_s,
-                               camera=args.camera, time_scale=args.time_scale), model
+                               camera=args.camera, time_scale=args.time_scale, q0=args.q0), model
     from drivers.panda import LibfrankaBackend
 
     return LibfrankaBackend(args.robot_ip or config.panda.robot_ip, limits,

@@ -11,6 +11,7 @@ cycle completed, 3 held (resumable), 4 stopped, 5 aborted, 1 a cell error, 2 a u
 from pathlib import Path
 
 from config.loader import load_config, shipped_path
+from controller.cycle import DEFAULT_SIM_STACK, SIM_STACKS
 from core.errors import ConfigError
 
 
@@ -21,8 +22,9 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=None, help="sim: scene seed (default: simulation.seed)")
     p.add_argument("--category", default=None,
                    help="the target's category for the reconstruction network (sim default: the scene's)")
-    p.add_argument("--stack", choices=("direct", "protocol"), default="direct",
-                   help="sim: devices in process (direct) or behind the real client stacks and protocol fakes")
+    p.add_argument("--stack", choices=SIM_STACKS, default=DEFAULT_SIM_STACK,
+                   help="sim: behind the real client stacks and protocol fakes (protocol, the default) or the "
+                        "simulated devices in this process (direct: faster, no drivers)")
     p.add_argument("--runs-dir", default=None, help="where run directories go (default: supervisor.runs_dir)")
     p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue this run from its last done phase")
     p.set_defaults(func=cmd_run)

@@ -213,6 +213,7 @@ class Supervisor:
     def _check_ready(self) -> None:
         if self._worker is not None and self._worker.is_alive():
             raise CellError(f"phase {self.current_phase} has not left its last device call yet; wait and resume")
+        self.devices.recover()
         bad = {name: h for name, h in self.devices.health().items() if not h.ok}
         if bad:
             raise CellError("not ready: " + "; ".join(f"{n} {h.state} ({h.detail})" for n, h in bad.items()))

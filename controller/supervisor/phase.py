@@ -46,6 +46,9 @@ class CellDevices(Protocol):
     def safe_home(self) -> None:
         """Move the arms to their safe home poses (bounded), after a stop or abort."""
 
+    def recover(self) -> None:
+        """Before a resume: reconnect the devices whose health is bad (bounded by their own timeouts)."""
+
     def close(self) -> None:
         """Disconnect everything and stop owned child processes; idempotent."""
 

@@ -124,10 +124,6 @@ class RobotiqGripper(Gripper):
         reply = self._call("status read", self._client.read_holding_registers, R.STATUS_REGISTER, count=count)
         return registers_to_bytes(reply.registers)
 
-    def reconnect(self) -> None:
-        self.close()
-        self.connect()
-
     # --- Gripper --------------------------------------------------------------------
 
     def status(self) -> GripperStatus:

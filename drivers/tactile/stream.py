@@ -16,6 +16,7 @@ the sensor was streaming, restarts it with a fresh baseline.
 """
 
 import queue
+import time
 from abc import abstractmethod
 
 from config.hand_geometry import taxel_layout
@@ -24,6 +25,9 @@ from core.errors import DeviceError, DeviceTimeout
 from drivers.interfaces import Health, TactileFrame, TactileSensor
 from drivers.tactile.reader import FrameCounters, Normaliser, RawSample, TactileReader
 
+# The health watch calls a stream stale past this (s) at least: a fault worth holding the cell for,
+# not one late frame (a guarded touch has its own, tighter check per cycle).
+HEALTH_STALE_MIN_S = 0.3
 STALE_PERIODS = 10  # latest() default: frames older than this many periods are stale
 MIN_STALE_S = 0.05
 
@@ -88,6 +92,12 @@ class StreamingTactileSensor(TactileSensor):
             return Health(ok=False, state="disconnected", detail=f"{reader.error}; call reconnect()", counters=counters)
         if not self.normaliser.fitted:
             return Health(ok=True, state="baseline", detail="taking the baseline", counters=counters)
+        newest = reader.recent(1)
+        age_s = (time.monotonic_ns() - newest[0].t_ns) / 1e9 if newest else None
+        limit_s = max(self.stale_after_s, self.config.stale_periods / self.rate_hz, HEALTH_STALE_MIN_S)
+        if age_s is not None and age_s > limit_s:  # a frozen stream is a fault, not an idle one
+            return Health(ok=False, state="stale", detail=f"newest frame {age_s * 1e3:.0f} ms old (limit "
+                          f"{limit_s * 1e3:.0f} ms); check the sensor link, then reconnect()", counters=counters)
         return Health(ok=True, state="streaming", counters=counters)
 
     # --- TactileSensor --------------------------------------------------------------

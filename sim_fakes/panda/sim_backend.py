@@ -45,7 +45,7 @@ class SimPandaBackend(PandaBackend):
 
     def __init__(self, config: CellConfig, limits: MotionLimits, *, servo_timeout_s: float,
                  control_hz: float = 500.0, camera: bool = False, seed: int | None = None, world: bool = False,
-                 time_scale: float = 1.0):
+                 time_scale: float = 1.0, q0=None):
         """``time_scale``: simulated robot seconds per wall second (the control thread still ticks
         at ``control_hz`` of wall time, each tick advancing the arm ``time_scale / control_hz`` s)."""
         super().__init__(limits, servo_timeout_s=servo_timeout_s)
@@ -53,12 +53,13 @@ class SimPandaBackend(PandaBackend):
             raise ValueError(f"time_scale={time_scale}: give a factor in (0, 50]")
         self.config, self.wall_dt, self.camera_enabled = config, 1.0 / control_hz, camera
         self.dt = self.wall_dt * time_scale  # simulated seconds per tick
+        self.q0 = np.array(PANDA_HOME if q0 is None else q0, float)  # a restarted bridge: where the arm stopped
         self.seed = config.simulation.seed if seed is None else seed
         lim = config.panda.joint_limits
         self._fk_model = load_panda(q_min=lim.q_min, q_max=lim.q_max, dq_max=lim.dq_max)
         self._fk_lock = threading.Lock()
         self.clock = SimClock(time.monotonic_ns())
-        self.arm = SimArm("sim_panda", load_panda(), lim, self.clock, PANDA_HOME, servo_dt_s=self.dt)
+        self.arm = SimArm("sim_panda", load_panda(), lim, self.clock, self.q0, servo_dt_s=self.dt)
         self.hand = SimFrankaHand()
         self._mode_fault: str | None = None  # None, "reflex" or "user_stopped"
         self._errors = 0
@@ -87,7 +88,7 @@ class SimPandaBackend(PandaBackend):
     # -- lifecycle --------------------------------------------------------------------
     def start(self) -> None:
         self.arm.connect()
-        self.motion = JointMotionGenerator(self.limits, PANDA_HOME, dt=self.dt, servo_timeout_s=self.servo_timeout_s)
+        self.motion = JointMotionGenerator(self.limits, self.q0, dt=self.dt, servo_timeout_s=self.servo_timeout_s)
         self._thread = threading.Thread(target=self._loop, name="sim-panda-control", daemon=True)
         self._thread.start()
 

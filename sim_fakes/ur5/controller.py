@@ -394,6 +394,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="the contact force comes from the fault port's `force` (a world in another process)")
     p.add_argument("--pstop-force-n", type=float, default=None,
                    help="with --external-contact: the force limit of a protective stop (N, default 50)")
+    p.add_argument("--q0", type=float, nargs=6, default=None, metavar="RAD",
+                   help="joint positions at start (rad; default: the home posture), e.g. after a restart")
     p.add_argument("--time-scale", type=float, default=1.0,
                    help="simulated robot seconds per wall second for programmed moves (default 1)")
     args = p.parse_args(argv)
@@ -407,8 +409,9 @@ def main(argv: list[str] | None = None) -> int:
     contact = {"external_contact": True} if args.external_contact else _world_contact(args.world_seed)
     if args.external_contact and args.pstop_force_n is not None:
         contact["protective_stop_force_n"] = args.pstop_force_n
+    start = {"q0": args.q0} if args.q0 is not None else {}
     ctrl = FakeURController(model=args.model, pstop_unlock_delay_s=args.pstop_unlock_delay_s,
-                            time_scale=args.time_scale, **contact)
+                            time_scale=args.time_scale, **start, **contact)
     ctrl.remote_control = not args.local_mode
     server = FakeURServer(args.host, ctrl,
                           fault_port=args.fault_port, lifetime_s=args.lifetime_s, mute=args.mute)

@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 
 from config.schema import CameraConfig, CameraEffects, DepthNoise, Intrinsics
+from core.errors import DeviceTimeout
 from core.transforms import rotate
 from drivers.interfaces import Health, RGBDCamera, RGBDFrame
 from sim_fakes.world.clock import SimClock
@@ -85,6 +86,7 @@ class SimCamera(RGBDCamera):
         self._rays = pixel_rays(config.intrinsics, 1 if self.effects.ideal else self.effects.sub_rays)
         self.last_truth: CameraTruth | None = None
         self.frames = 0
+        self.unplugged = False  # a fault to inject: no frames until plugged back
 
     def _connect(self) -> None:
         pass
@@ -93,6 +95,9 @@ class SimCamera(RGBDCamera):
         pass
 
     def _health(self) -> Health:
+        if self.unplugged:
+            return Health(ok=False, state="no frames", detail=f"{self.name}: the camera stopped sending frames; "
+                          "check its USB link", counters={"frames": self.frames})
         return Health(ok=True, state="streaming", counters={"frames": self.frames})
 
     def intrinsics(self) -> Intrinsics:
@@ -100,6 +105,8 @@ class SimCamera(RGBDCamera):
 
     def capture(self, *, timeout_s: float = 1.0) -> RGBDFrame:
         self.require_connected()
+        if self.unplugged:
+            raise DeviceTimeout(f"{self.name}: no frame within {timeout_s} s; the camera stopped sending frames")
         frame, self.last_truth = self.render(self.pose_source())
         self.frames += 1
         return frame

@@ -10,7 +10,7 @@ from drivers.interfaces import Health
 class ScriptedDevices:
     def __init__(self):
         self.healthy = {"ur5": True, "panda": True}
-        self.calls = {"start": 0, "stop_motion": 0, "safe_home": 0, "close": 0}
+        self.calls = {"start": 0, "stop_motion": 0, "safe_home": 0, "recover": 0, "close": 0}
         self.start_error: Exception | None = None
 
     def start(self):
@@ -27,6 +27,9 @@ class ScriptedDevices:
 
     def safe_home(self):
         self.calls["safe_home"] += 1
+
+    def recover(self):
+        self.calls["recover"] += 1
 
     def close(self):
         self.calls["close"] += 1

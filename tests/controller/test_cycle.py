@@ -16,7 +16,7 @@ def _factories(phases, devices):
 def test_a_cycle_writes_its_run_directory_and_report(sim_config, tmp_path):
     devices = ScriptedDevices()
     phases = [RecordingPhase(p) for p in ("declutter", "explore", "estimate")]
-    outcome = run_cycle(sim_config, Job(sim=True, seed=3), runs_dir=tmp_path, interactive=False,
+    outcome = run_cycle(sim_config, Job(sim=True, seed=3, stack="direct"), runs_dir=tmp_path, interactive=False,
                         **_factories(phases, devices))
     assert outcome.state is State.COMPLETE and outcome.exit_code == 0
     run = outcome.run_dir
@@ -31,13 +31,13 @@ def test_a_cycle_writes_its_run_directory_and_report(sim_config, tmp_path):
 def test_a_held_run_exits_held_and_resumes_from_the_failed_phase(sim_config, tmp_path):
     devices = ScriptedDevices()
     failing = [RecordingPhase("declutter"), RecordingPhase("explore", fail=[RuntimeError("camera unplugged")])]
-    outcome = run_cycle(sim_config, Job(sim=True, seed=3), runs_dir=tmp_path, interactive=False,
+    outcome = run_cycle(sim_config, Job(sim=True, seed=3, stack="direct"), runs_dir=tmp_path, interactive=False,
                         **_factories(failing, devices))
     assert outcome.state is State.HELD and outcome.exit_code == 3 and "camera unplugged" in outcome.reason
     assert devices.calls["close"] == 1 and not (outcome.run_dir / "report.json").exists()
 
     again = [RecordingPhase("declutter"), RecordingPhase("explore")]
-    resumed = run_cycle(sim_config, Job(sim=True, seed=99), runs_dir=tmp_path, resume=outcome.run_dir,
+    resumed = run_cycle(sim_config, Job(sim=True, seed=99, stack="direct"), runs_dir=tmp_path, resume=outcome.run_dir,
                         interactive=False, **_factories(again, ScriptedDevices()))
     assert resumed.state is State.COMPLETE and resumed.run_dir == outcome.run_dir
     assert again[0].runs == 0 and again[1].runs == 1

@@ -21,7 +21,7 @@ def test_a_cycle_in_sim_held_by_a_crash_resumes_and_completes(tmp_path, monkeypa
     def crash(self, ctx):
         raise RuntimeError("simulated crash in estimate")
 
-    job = Job(sim=True, seed=SEED, category=_scene_category(sim_config, SEED))
+    job = Job(sim=True, seed=SEED, category=_scene_category(sim_config, SEED), stack="direct")
     with monkeypatch.context() as m:
         m.setattr(estimate.EstimatePhase, "run", crash)
         held = run_cycle(sim_config, job, runs_dir=tmp_path, interactive=False)

@@ -27,7 +27,7 @@ def test_status_follow_shows_a_run_live_and_hold_resume_abort_act_on_it(sim_conf
     explore = RecordingPhase("explore", steps=50, gate=gate)
     outcome = {}
     job = threading.Thread(target=lambda: outcome.update(o=run_cycle(
-        config, Job(sim=True, seed=1), runs_dir=tmp_path, interactive=False,
+        config, Job(sim=True, seed=1, stack="direct"), runs_dir=tmp_path, interactive=False,
         build_devices=lambda c, j, d: ScriptedDevices(), build_phases=lambda c, j, d: [explore])), daemon=True)
     job.start()
     assert explore.in_step.wait(20)
@@ -93,7 +93,7 @@ def test_cell_certs_and_cell_replay_from_the_command_line(tmp_path, sim_config):
     again = _cell("certs", "--out", str(tmp_path / "pki"))
     assert again.returncode == 1 and "--force" in again.stderr
 
-    outcome = run_cycle(sim_config, Job(sim=True, seed=2), runs_dir=tmp_path / "runs", interactive=False,
+    outcome = run_cycle(sim_config, Job(sim=True, seed=2, stack="direct"), runs_dir=tmp_path / "runs", interactive=False,
                         build_devices=lambda c, j, d: ScriptedDevices(),
                         build_phases=lambda c, j, d: [RecordingPhase("explore")])
     (outcome.run_dir / "run.rrd").unlink(missing_ok=True)
