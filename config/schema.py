@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from config.base import Section
-from config.calibration import CalibrationConfig
+from config.calibration import CalibrationConfig, KinematicNoise
 from config.operating import OperatingConfig
 from config.supervisor import SupervisorConfig
 from config.ur_models import ur_model
@@ -396,6 +396,9 @@ class Perturbation(Section):
     translation_m: Annotated[float, Field(ge=0)] = 0.0005
     rotation_rad: Annotated[float, Field(ge=0)] = 0.0017  # 0.1 deg
     seed_offset: int = 7919  # the draw is seeded by simulation.seed + this
+    # A known extra offset of the true camera mount (on the right of the perturbed one), for
+    # calibration trials that start from a mount wrong by centimetres (bench/calibration.py).
+    camera_mount_offset: Pose = Pose()
 
 
 class SimulationConfig(Section):
@@ -418,6 +421,9 @@ class SimulationConfig(Section):
     contact: ContactModel = ContactModel()
     taxels: TaxelModel = TaxelModel()
     perturbation: Perturbation = Perturbation()
+    # Noise on the poses the simulated arms report (not on where they are): 0 by default;
+    # the calibration benchmark uses 0.3 mm / 0.02 deg (issue 17).
+    kinematic_noise: KinematicNoise = KinematicNoise()
 
 
 class ExplorationConfig(Section):

@@ -12,9 +12,18 @@ servo step checks the arm's bodies against the world: contact above the arm's
 stop force, or self-collision, halts the arm where it is, puts it in
 ``PROTECTIVE_STOP`` (a UR protective stop, a Panda reflex) and raises
 ``SafetyStop``. Lighter contact is allowed; its force is kept in ``last_contact``.
+
+Kinematic noise (``report_noise``, from ``simulation.kinematic_noise``): the pose an arm
+*reports* (``tool_pose``) is its model's forward kinematics times a small rigid error; the
+world (camera, fingers, contact) uses ``true_tool_pose``. The error is drawn from the joint
+configuration itself (seeded by its bytes), so a resting arm reports one steady pose and a
+pose revisited reads the same: a real arm's kinematic error is systematic per configuration.
 """
 
+import hashlib
+
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from config.schema import JointLimits
 from core.errors import DeviceTimeout, SafetyStop
@@ -46,6 +55,11 @@ class SimArm(Arm):
         self.last_contact = ContactState()
         self.after_step: list = []  # callbacks after every model step (a grasped object follows the gripper)
         self.stop_reason = ""
+        self._noise = (0.0, 0.0, 0)  # (position sigma per axis m, rotation-angle sigma rad, seed)
+
+    def report_noise(self, position_m: float, rotation_rad: float, seed: int) -> None:
+        """Reported poses are off by N(0, position_m) per axis and a rotation of N(0, rotation_rad) (rad) about a random axis."""
+        self._noise = (float(position_m), float(rotation_rad), int(seed))
 
     def attach_contact(self, contact: ArmContact, stop_force_n: float, stop_name: str, check_step_rad: float) -> None:
         """Check the world on every step; contact above ``stop_force_n`` (N) stops the arm (``stop_name``)."""
@@ -83,8 +97,25 @@ class SimArm(Arm):
         return JointState(self.clock.now_ns(), self._q.copy(), self._dq.copy())
 
     def tool_pose(self) -> ToolPose:
+        """The flange pose the arm reports (its base frame): with the configured kinematic noise."""
         self.require_connected()
-        return ToolPose(self.clock.now_ns(), self.model.fk(self._q))
+        return ToolPose(self.clock.now_ns(), self.model.fk(self._q) @ self._reporting_error(self._q))
+
+    def true_tool_pose(self) -> np.ndarray:
+        """Where the flange really is (base frame): what the simulated world uses."""
+        return self.model.fk(self._q)
+
+    def _reporting_error(self, q: np.ndarray) -> np.ndarray:
+        position_m, rotation_rad, seed = self._noise
+        if position_m == 0 and rotation_rad == 0:
+            return np.eye(4)
+        key = int.from_bytes(hashlib.blake2b(np.asarray(q, np.float64).tobytes(), digest_size=8).digest(), "little")
+        rng = np.random.default_rng([seed, key])
+        axis = rng.normal(size=3)
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.normal(0.0, rotation_rad)).as_matrix()
+        T[:3, 3] = rng.normal(0.0, position_m, 3)
+        return T
 
     def move_joints(self, q, *, speed_scale: float = 0.5, timeout_s: float = 30.0) -> JointState:
         self._require_motion_allowed()
@@ -166,7 +197,7 @@ class SimArm(Arm):
     def _line_joints(self, T_goal: np.ndarray) -> tuple[float, list[np.ndarray]]:
         """(length m, joints) of a straight tool line on the arm's current branch, as a UR's moveL and as
         SafeArm checks it (``planning.lines``), one pose per ``LINE_STEP_M`` at most."""
-        T0 = self.model.fk(self._q)
+        T0 = self.true_tool_pose()
         length = float(np.linalg.norm(T_goal[:3, 3] - T0[:3, 3]))
         path = []
         poses = line_poses(T0, T_goal, min_samples=max(1, int(np.ceil(length / LINE_STEP_M))))

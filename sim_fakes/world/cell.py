@@ -4,7 +4,8 @@ together from one configuration the way the real cell is.
 Device poses are chained from the arms' kinematics each time they are asked,
 so moving an arm moves its gripper, fingers and camera with it. The chain uses the
 cell's true geometry (``truth.py``: the nominal config plus seeded perturbations),
-which only the simulation knows; the arms check their bodies against the world on
+which only the simulation knows, and the arms' true flange poses (what they report carries
+``simulation.kinematic_noise``); the arms check their bodies against the world on
 every step (``contact.py``), and a held object follows the gripper.
 """
 
@@ -48,6 +49,9 @@ class SimCell:
         self.ur5 = SimArm("ur5", load_ur5(**_limits(config.ur5.joint_limits), model=config.ur5.model), config.ur5.joint_limits, self.clock, UR5_HOME,
                           servo_dt_s=1.0 / config.ur5.rtde_frequency_hz)
         self.panda = SimArm("panda", load_panda(**_limits(config.panda.joint_limits)), config.panda.joint_limits, self.clock, PANDA_HOME)
+        noise = sim.kinematic_noise
+        for k, arm in enumerate((self.ur5, self.panda)):
+            arm.report_noise(noise.position_m, noise.rotation_rad, seed=self.seed * 7 + k)
         c = sim.contact
         self.gripper = SimGripper(self.truth.gripper, self.world, self.T_world_gripper, self.clock,
                                   pad_stiffness_n_per_m=sim.taxel_stiffness_n_per_m, friction=c.pad_friction,
@@ -92,7 +96,7 @@ class SimCell:
         return [self.ur5, self.panda, self.gripper, *self.tactile, self.camera]
 
     def T_world_gripper(self) -> np.ndarray:
-        return self.truth.T_world_ur5_base @ self.ur5.tool_pose().T_base_tool @ self.truth.T_tool0_gripper
+        return self.truth.T_world_ur5_base @ self.ur5.true_tool_pose() @ self.truth.T_tool0_gripper
 
     def T_world_finger(self, finger: str) -> np.ndarray:
         return self.T_world_gripper() @ T_gripper_finger(self.truth.gripper, finger, self.gripper.width_m)
@@ -101,7 +105,7 @@ class SimCell:
         return lambda: self.T_world_finger(finger)
 
     def T_world_camera(self) -> np.ndarray:
-        return self.truth.T_world_panda_base @ self.panda.tool_pose().T_base_tool @ self.truth.T_flange_camera
+        return self.truth.T_world_panda_base @ self.panda.true_tool_pose() @ self.truth.T_flange_camera
 
     def __enter__(self):
         for device in self.devices:

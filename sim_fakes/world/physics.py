@@ -10,6 +10,7 @@ Everything is quasi-static (no velocities, no dynamics), documented in docs/simu
   the far bottom edge, and once its centre passes over that edge it falls on its side;
 - objects resting or leaning on an object that moves (or is lifted) fall to the
   table and lie at their lowest resting orientation where they were.
+A ``clamped`` object (``relation``; immobilised, as for a calibration) never gives way.
 Pushed objects are not checked against each other (a pushed object may overlap its
 neighbour); pushes are small in every phase the cell runs.
 """
@@ -21,6 +22,7 @@ from sim_fakes.world.mesh_builders import shape_volume
 from sim_fakes.world.world import SimObject, World
 
 G = 9.81
+CLAMPED = "clamped"  # an object's relation when it is immobilised on the table (a calibration object)
 
 
 def mass_kg(obj: SimObject, density_kg_m3: float) -> float:
@@ -77,8 +79,8 @@ def push(world: World, obj: SimObject, direction: np.ndarray, depth_m: float, fo
     Returns the force (N) the contact carries after the object has moved (or not).
     """
     horizontal = np.array([direction[0], direction[1], 0.0])
-    if obj.role == "table" or np.linalg.norm(horizontal) < 0.2:
-        return force_n  # pressing down or into the table: nothing moves
+    if obj.role == "table" or obj.relation == CLAMPED or np.linalg.norm(horizontal) < 0.2:
+        return force_n  # pressing down, into the table or a clamped object: nothing moves
     horizontal /= np.linalg.norm(horizontal)
     weight = mass_kg(obj, density) * G
     verts = _world_vertices(obj)

@@ -4,7 +4,8 @@ The simulated world places its arms, gripper, fingers and camera with these
 values; perception, planning and the drivers see only the nominal config. So a
 calibration has something real to find, and a wrong mount shows as contact error.
 Each pose is perturbed on the right (``T_true = T_nominal @ dT``) by a rotation
-vector and a translation drawn per axis from N(0, sigma).
+vector and a translation drawn per axis from N(0, sigma); the camera mount then by the
+configured ``camera_mount_offset`` too (a calibration trial's known start error).
 """
 
 from dataclasses import dataclass
@@ -55,5 +56,6 @@ def true_geometry(config: CellConfig, seed: int) -> TrueGeometry:
     p = config.simulation.perturbation
     rng = np.random.default_rng([seed, p.seed_offset])
     poses = {name: T @ perturbation(rng, p.translation_m, p.rotation_rad) for name, T in nominal_poses(config).items()}
+    poses["T_flange_camera"] = poses["T_flange_camera"] @ p.camera_mount_offset.matrix()
     root = config.gripper.finger_root_z_m + rng.normal(0.0, p.translation_m)
     return TrueGeometry(gripper=config.gripper.model_copy(update={"finger_root_z_m": float(root)}), **poses)

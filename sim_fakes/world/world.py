@@ -30,7 +30,8 @@ class SimObject:
     material: Material
     colour: np.ndarray  # (3,) RGB in [0, 1]
     T_world_object: np.ndarray
-    relation: str = ""  # e.g. "resting_on:target", "leaning_on:target"
+    relation: str = ""  # e.g. "resting_on:target", "leaning_on:target", "clamped"
+    texture: object = None  # a texture.PlanarTexture printed on its top face (the colour stream shows it)
     _sdf_scenes: list = field(default_factory=list, repr=False)
     _bounds: tuple | None = field(default=None, repr=False)
 
