@@ -36,6 +36,9 @@ class CharucoBoardConfig(Section):
     square_m: PositiveFloat = 0.035
     marker_m: PositiveFloat = 0.026
     dictionary: str = "DICT_5X5_100"
+    # Where the board lies on the table (world, m; its centre): the grid views look there.
+    centre_xy: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.33]
+    view_radii_m: list[PositiveFloat] = [0.35, 0.45, 0.55]  # camera to board centre
     colour_width: Annotated[int, Field(ge=64)] = 1280
     colour_height: Annotated[int, Field(ge=64)] = 720
     colour_fx: PositiveFloat = 605.0

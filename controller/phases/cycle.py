@@ -11,5 +11,5 @@ def cycle_phases(config, job, devices) -> list:
     if config.supervisor.calibrate:
         from controller.phases.calibrate import CalibratePhase
 
-        phases.append(CalibratePhase())
+        phases.append(CalibratePhase(job.seed))
     return phases

@@ -91,8 +91,12 @@ class TouchOutcome:
     guarded_m: float  # travel of the guarded part
 
 
-def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m: float) -> TouchOutcome:
-    """Descend to the line's start, cross known-free space fast, touch guarded, retract; update the grid."""
+def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m: float, *,
+                  press_m: float = 0.001) -> TouchOutcome:
+    """Descend to the line's start, cross known-free space fast, touch guarded, retract; update the grid.
+
+    ``press_m``: how far the touch goes on past the first contact (a clamped object, pressed by a
+    whole flat finger face, needs less than a light one that slides)."""
     cfg, ex = dev.config, dev.config.exploration
     T_base_world, to_tool0 = invert(dev.T_world_ur5_base), invert(dev.T_tool0_gripper)
     tool = lambda T_world_gripper: T_base_world @ T_world_gripper @ to_tool0  # noqa: E731
@@ -113,7 +117,7 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
     result = guarded_touch(dev.ur5, dev.tactile, tool(T_guard), T_base_world[:3, :3] @ touch.direction,
                            max_travel_m=min(touch.max_travel_m - fast, cfg.ur5.max_guarded_travel_m), speed_m_s=ex.touch_speed_m_s,
                            tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
-                           max_sample_age_s=stale_after_s(cfg.tactile))
+                           max_sample_age_s=stale_after_s(cfg.tactile), press_m=press_m)
     contacts = _contacts(dev, result, opening_m) if result.contacted else []
     _retract(dev, tool(T_start), touch.q_above)
     swept = fast + (result.travel_m - grid.voxel if result.contacted else result.travel_m)

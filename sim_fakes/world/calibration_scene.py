@@ -21,6 +21,20 @@ BOARD_NAME = "charuco_board"
 BOARD_THICKNESS_M = 0.003
 
 
+def box_target(world: World, rng: np.random.Generator, size_ranges=((0.08, 0.14), (0.06, 0.11), (0.10, 0.16))) -> SimObject:
+    """Replace the scene's target by a box of random size at the same place and yaw: an object with
+    edges and flat faces (a rounded one leaves a turn about its axis barely seen)."""
+    old = world.target
+    size = [float(rng.uniform(*r)) for r in size_ranges]
+    shape = make_shape("box", rng, scale_range=None, size_x=size[0], size_y=size[1], size_z=size[2])
+    T = old.T_world_object.copy()
+    T[2, 3] = 0.0
+    box = SimObject(old.name, "target", shape, old.material, old.colour, T)
+    world.objects[world.objects.index(old)] = box
+    world.set_pose(box.name, T)
+    return box
+
+
 def clamp_target(world: World) -> None:
     """The target is immobilised on the table: touches press it without moving it."""
     world.target.relation = CLAMPED

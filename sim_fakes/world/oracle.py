@@ -36,6 +36,10 @@ class SceneTruth:
         """The true-vs-nominal geometry offsets (mm, deg) of this cell."""
         return self._cell.truth.offsets_from(self._cell.config)
 
+    def T_flange_camera(self) -> np.ndarray:
+        """The camera's true mount on the Panda's flange (what a calibration should find)."""
+        return self._cell.truth.T_flange_camera.copy()
+
     def target_category(self) -> str:
         return self.world.target.shape.category
 
