@@ -6,8 +6,11 @@ towards the camera). Its world normal must be +z and the camera must stand ``d_i
 the flange frame of view i, ``A_i = T_world_flange``). The rotation is Wahba's problem over the
 views (an SVD), the translation a linear least-squares, both with a weak pull towards the start (the
 component along a direction every ``u_i`` is nearly orthogonal to is barely observed).
-Views from several tilts pin all six degrees of freedom to a few millimetres (the depth's
-per-capture offset moves each ``d_i``); that is enough to plan touches that land, and the
+Views from several tilts *and rolls* pin all six degrees of freedom; views that all keep the
+camera's x axis level (``look_at``, as the planned views do) leave the mount's shift along that
+axis to the start, since the world's up then stays in every camera's y-z plane. Observed ones
+come to a few millimetres (the depth's per-capture offset moves
+each ``d_i``); that is enough to plan touches that land, and the
 visuo-tactile fit then does the rest. Frames as ``insitu``: X = T_flange_camera.
 """
 
@@ -16,7 +19,7 @@ import numpy as np
 from calibration.support_plane import support_plane
 from core.transforms import make_T
 
-PRIOR_WEIGHT = 0.05  # pull of the start translation, against a unit weight per view
+PRIOR_WEIGHT = 0.005  # pull towards the start, against a unit weight per view (keeps an unobserved direction put)
 PLANE_THRESHOLD_M = 0.004
 
 
