@@ -35,6 +35,7 @@ class PeerLog:
     """What the child reports back per sensor: onset (seq, t_write_ns) and counts."""
 
     onsets: dict = field(default_factory=dict)
+    writes: dict = field(default_factory=dict)  # name -> (seq, t_write_ns) of every frame sent in the window
     injected: dict = field(default_factory=dict)
     frames: dict = field(default_factory=dict)
     overflow_bytes: dict = field(default_factory=dict)
@@ -87,13 +88,15 @@ class _OnsetRecorder:
         self.log, self.name, self.press, self.plan, self.inject, self.fault = log, name, press, plan, inject, fault
         self.every = max(1, int(rate_hz / plan.corrupt_per_s)) if plan.corrupt_per_s > 0 else 0
         self.was_pressed = self.armed = False
-        log.onsets[name], log.injected[name], log.frames[name] = [], 0, 0
+        log.onsets[name], log.injected[name], log.frames[name], log.writes[name] = [], 0, 0, []
 
     def __call__(self, seq: int, t_ns: int, forces) -> None:
         pressed = bool(np.any(forces))
         if pressed and not self.was_pressed:
             self.log.onsets[self.name].append((seq, t_ns))
         self.was_pressed = pressed
+        if self.press.t0.value:  # the window is open: every frame's write time, for per-frame latency
+            self.log.writes[self.name].append((seq, t_ns))
         self.log.frames[self.name] += 1
         if self.every and self.log.frames[self.name] % self.every == 0:
             self.armed = True
@@ -143,8 +146,9 @@ def run_peers(plan: PeerPlan, conn, t0) -> None:
                             "xela": getattr(getattr(fake_xela, "peer", None), "overflow_bytes", 0)}
         conn.recv()  # "mark": the measurement starts; bytes lost before the driver opened the port do not count
         start = overflow()
-        conn.recv()  # "stop"
+        conn.recv()  # "end": the window is over; bytes lost while the drivers close do not count either
         log.overflow_bytes = {k: v - start[k] for k, v in overflow().items()}
+        conn.recv()  # "stop"
         log.cpu_s = time.process_time()
     conn.send(log)
     conn.close()

@@ -10,9 +10,17 @@ that carries the press (CLOCK_MONOTONIC, valid across processes); the sensor's
 sampling delay (up to one period) comes on top and is listed per sensor. A
 ``false_contact_frame`` is a frame in contact on a taxel nobody pressed. CPU per
 sensor is its reader thread's CPU time over the wall time.
+
+The Contactile stream is also timed frame by frame (``latency_every_frame``: the fake's
+write of each frame to the consumer taking it, matched by the hub counter), which is what
+``--baseline`` compares with: a bare pyserial reader of a 1 kHz pty stream of 32-byte frames
+(``bench/_tactile_baseline.py``) in processes of its own, over the same window, with the same
+priorities; ``baseline`` and ``ratios`` then hold both sides.
 """
 
 import argparse
+import contextlib
+import gc
 import json
 import multiprocessing as mp
 import os
@@ -22,8 +30,11 @@ import time
 
 import numpy as np
 
+from bench._gc_pauses import GcPauses
+from bench._tactile_baseline import BareBaseline
 from bench._tactile_peers import PeerPlan, pressed_taxels, robotiq_latency, run_peers, set_process_priority
 from config.loader import load_config, shipped_path
+from controller.rt_setup import freeze_heap
 from drivers.tactile import ContactileSensor, XelaCanSensor, XelaServerSensor
 from perception.tactile.normalise import normaliser_for
 
@@ -40,6 +51,13 @@ def _parse(argv):
                    help="SCHED_FIFO priority of this (driver) process and all its threads (0: default scheduling)")
     p.add_argument("--peer-rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority of the fake-device process (0: default); devices ignore host load")
+    p.add_argument("--baseline", action="store_true",
+                   help="beside the drivers, a bare pyserial reader of a 1 kHz pty stream in its own processes; "
+                        "report both and the ratios")
+    p.add_argument("--contactile-only", action="store_true",
+                   help="read only the Contactile (the XELA fake still runs): its own cost without the other reader")
+    p.add_argument("--no-gc-freeze", action="store_true",
+                   help="leave the start-up heap to the collector (the state before controller.rt_setup.freeze_heap)")
     p.add_argument("--seed", type=int, default=0)
     return p.parse_args(argv)
 
@@ -64,6 +82,7 @@ class Consumer:
         self.others = np.setdiff1d(np.arange(sensor.layout.count), pressed)
         self.queue = sensor.subscribe(maxsize=8192)
         self.events: list[tuple[int, int]] = []  # (consumer t_ns, driver frame t_ns)
+        self.arrivals: list[tuple[int, int, int]] = []  # every frame: (consumer t_ns, driver frame t_ns, seq)
         self.false_contact_frames = 0  # frames with a contact on a taxel nobody pressed
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"consumer-{sensor.name}", daemon=True)
@@ -76,6 +95,7 @@ class Consumer:
             except queue.Empty:
                 continue
             now = time.monotonic_ns()
+            self.arrivals.append((now, frame.t_ns, frame.seq))
             contact = bool(frame.normalised.max() >= self.tau_f)
             if contact and not touching:
                 self.events.append((now, frame.t_ns))
@@ -130,8 +150,36 @@ def _match(events, onsets):
     return latency, decode, unmatched, repeats
 
 
+def _per_frame(arrivals, writes) -> dict:
+    """Write -> decoded and write -> consumer (ms) of every frame whose write the fake logged."""
+    written = dict(writes)
+    pairs = [(t_event, t_frame, written[seq]) for t_event, t_frame, seq in arrivals if seq in written]
+    a = np.array(pairs, dtype=np.int64).reshape(-1, 3)
+    return {"frames": len(pairs), "write_to_consumer": _percentiles(((a[:, 0] - a[:, 2]) / 1e6).tolist()),
+            "write_to_decoded": _percentiles(((a[:, 1] - a[:, 2]) / 1e6).tolist())}
+
+
+def _ratio(a, b):
+    return round(a / b, 2) if a is not None and b else None
+
+
+def _compare(result: dict, bare: dict) -> dict:
+    """The drivers' figures over the bare reader's, and the targets against it."""
+    every = result["details"]["contactile"]["latency_every_frame"]["write_to_consumer"]
+    base = bare["latency_write_to_read"]
+    ratios = {"contactile_every_frame_p50": _ratio(every["p50_ms"], base["p50_ms"]),
+              "contactile_every_frame_p99": _ratio(every["p99_ms"], base["p99_ms"]),
+              "onset_p99": _ratio(result["summary"]["latency_p99_ms"], base["p99_ms"])}
+    result["targets"].update({
+        "contactile_p99_within_3x_bare": ratios["contactile_every_frame_p99"] is not None
+        and ratios["contactile_every_frame_p99"] <= 3.0,
+        "no_frames_dropped_like_bare": result["summary"]["dropped_frames"] == 0})
+    return ratios
+
+
 def run(args) -> dict:
     config = load_config(shipped_path("sim"))
+    bare = None
     plan = PeerPlan(config, args.xela_transport, press_period_s=0.05, press_duty_s=0.02, press_force_n=0.5,
                     corrupt_per_s=args.corrupt_per_s, seed=args.seed, rt_priority=args.peer_rt_priority)
     ctx = mp.get_context("spawn")
@@ -149,25 +197,35 @@ def run(args) -> dict:
         xela = (XelaServerSensor(xela_cfg, finger, normaliser_for(xela_cfg)) if args.xela_transport == "websocket"
                 else XelaCanSensor(xela_cfg, finger, normaliser_for(xela_cfg), slcan_settle_s=0.0))
         contactile = ContactileSensor(ct_cfg, finger, normaliser_for(ct_cfg))
-        sensors = [xela, contactile]
+        sensors = [contactile] if args.contactile_only else [xela, contactile]
         robotiq = robotiq_latency(config, ports["robotiq"], args.robotiq_polls)
-        with xela, contactile:
+        with contextlib.ExitStack() as stack:
+            baseline = stack.enter_context(BareBaseline(args.rt_priority, args.peer_rt_priority)) if args.baseline \
+                else None
             for s in sensors:
+                stack.enter_context(s)
                 s.start()
-            consumers = [Consumer(s, s.config.tau_f, pressed_taxels(config, s.name)[2]) for s in sensors]
-            with consumers[0], consumers[1]:
-                before = {s.name: s.health().counters for s in sensors}
-                cpu0 = {s.name: _thread_cpu_s(s.reader.thread) for s in sensors}
-                wall0 = time.monotonic()
-                parent.send("mark")  # the fakes snapshot their overflow counters: startup bytes do not count
-                t0.value = time.monotonic_ns() + 100_000_000
-                time.sleep(args.seconds)  # the measurement window: the threads do the work
-                t0.value = 0  # release: no press straddles the end
-                time.sleep(0.25)  # let the readers finish what is in flight
-                wall = time.monotonic() - wall0
-                cpu = {s.name: (_thread_cpu_s(s.reader.thread) - cpu0[s.name]) / wall * 100 for s in sensors}
-                after = {s.name: s.health().counters for s in sensors}
-                after["scheduling"] = {s.name: driver_scheduling for s in sensors}
+            consumers = [stack.enter_context(Consumer(s, s.config.tau_f, pressed_taxels(config, s.name)[2]))
+                         for s in sensors]
+            frozen = 0 if args.no_gc_freeze else freeze_heap()  # the drivers are built: what lives now stays
+            gc_pauses = stack.enter_context(GcPauses())
+            before = {s.name: s.health().counters for s in sensors}
+            cpu0 = {s.name: _thread_cpu_s(s.reader.thread) for s in sensors}
+            wall0 = time.monotonic()
+            parent.send("mark")  # the fakes snapshot their overflow counters: startup bytes do not count
+            if baseline is not None:
+                baseline.mark()
+            t0.value = time.monotonic_ns() + 100_000_000
+            time.sleep(args.seconds)  # the measurement window: the threads do the work
+            t0.value = 0  # release: no press straddles the end
+            time.sleep(0.25)  # let the readers finish what is in flight
+            parent.send("end")  # the fakes snapshot their overflow counters again
+            bare = baseline.stop() if baseline is not None else None
+            gc_summary = dict(gc_pauses.summary(), frozen_at_start=frozen)
+            wall = time.monotonic() - wall0
+            cpu = {s.name: (_thread_cpu_s(s.reader.thread) - cpu0[s.name]) / wall * 100 for s in sensors}
+            after = {s.name: s.health().counters for s in sensors}
+            after["scheduling"] = {s.name: driver_scheduling for s in sensors}
         parent.send("stop")
         log = parent.recv() if parent.poll(10) else None
     finally:
@@ -175,7 +233,12 @@ def run(args) -> dict:
         if peers.is_alive():
             peers.terminate()
         set_process_priority_default()
-    return _report(args, sensors, consumers, before, after, cpu, log, robotiq, wall)
+        gc.unfreeze()  # the caller may be a test process that lives on
+    result = _report(args, sensors, consumers, before, after, cpu, log, robotiq, wall)
+    result["run"]["gc"] = gc_summary
+    if bare is not None:
+        result["baseline"], result["ratios"] = bare, _compare(result, bare)
+    return result
 
 
 def _report(args, sensors, consumers, before, after, cpu, log, robotiq, wall):
@@ -199,6 +262,8 @@ def _report(args, sensors, consumers, before, after, cpu, log, robotiq, wall):
             "fake_overflow_bytes": log.overflow_bytes.get(s.name) if log else None,
             "reader_cpu_percent": round(cpu[s.name], 1), "reader_scheduling": after["scheduling"][s.name],
         }
+        if s.name == "contactile" and log:  # the device counter is the driver's seq: every frame can be timed
+            details[s.name]["latency_every_frame"] = _per_frame(c.arrivals, log.writes[s.name])
     lat = _percentiles(all_latency)
     summary = {"latency_p50_ms": lat["p50_ms"], "latency_p99_ms": lat["p99_ms"],
                "dropped_frames": int(sum(d["dropped"] for d in details.values())),
@@ -206,8 +271,9 @@ def _report(args, sensors, consumers, before, after, cpu, log, robotiq, wall):
                "cpu_percent_per_sensor": {n: d["reader_cpu_percent"] for n, d in details.items()}}
     targets = {"latency_p99_below_5_ms": lat["p99_ms"] is not None and lat["p99_ms"] < 5.0,
                "no_frames_dropped_at_1000_hz": details["contactile"]["dropped"] == 0}
+    sensors_read = [s.name for s in sensors]
     return {"summary": summary, "targets": targets, "details": details, "robotiq": robotiq,
-            "run": {"seconds": round(wall, 2), "xela_transport": args.xela_transport,
+            "run": {"seconds": round(wall, 2), "xela_transport": args.xela_transport, "sensors_read": sensors_read,
                     "corrupt_per_s": args.corrupt_per_s, "cpu_count": os.cpu_count(),
                     "load_average": [round(x, 2) for x in os.getloadavg()], "peer_process_cpu_s": log.cpu_s if log else None,
                     "peer_scheduling": log.scheduling if log else None}}

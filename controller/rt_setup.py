@@ -4,6 +4,12 @@
   thread; threads created afterwards inherit it, so call it before connecting drivers
   whose receive threads should run at the same priority) and ``mlockall`` so that no
   page fault stalls a cycle. When not permitted it says so, and why, and carries on.
+- ``freeze_heap``: after start-up, move every live object into the collector's permanent
+  generation, so a later full collection scans only what was allocated since. A full
+  collection holds the interpreter lock; over the benchmarks' start-up heap (~50,000
+  objects: numpy, pydantic, the drivers) it took 26-30 ms on the 2-core VM, long enough for
+  a 1 kHz Contactile stream to overflow a pty's buffer (dropped frames in ``cell bench
+  tactile``); after the freeze no full collection took more than ~2 ms there.
 - ``pin_blas_threads``: a multithreaded BLAS call in the control process costs hundreds
   of missed deadlines (REFERENCE.md). threadpoolctl is not installed, so: set the
   thread-count variables (effective if numpy is not imported yet) and, when an
@@ -11,6 +17,7 @@
 """
 
 import ctypes
+import gc
 import os
 import re
 from dataclasses import dataclass
@@ -73,6 +80,16 @@ def disable_realtime() -> None:
     except (PermissionError, OSError):
         pass
     ctypes.CDLL(None).munlockall()
+
+
+def freeze_heap() -> int:
+    """Collect once, then freeze what survives (``gc.freeze``); returns the frozen object count.
+
+    Call it when the process has built its long-lived objects (config, drivers, models),
+    before the real-time work starts. Objects created later are still collected."""
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
 
 
 def pin_blas_threads(n: int = 1) -> str:

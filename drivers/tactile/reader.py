@@ -14,9 +14,11 @@ Counters (all ``int``, reported through ``health()``):
   invalid marker, NaN/out-of-range, undecodable bytes);
 - ``garbage_bytes``: bytes skipped between frames while re-synchronising;
 - ``dropped``: samples the device sent that never became frames and that no
-  rejected input explains (sequence gaps beyond the corrupt frames counted in
-  between, CAN samples missing a taxel frame that never arrived), plus frames a
-  full subscriber queue refused;
+  rejected input explains (sequence gaps beyond the frames refused in between,
+  CAN samples missing a taxel frame that never arrived), plus frames a full
+  subscriber queue refused. Only whole frames the driver refused (``rejected``,
+  internal) explain a gap; a frame delivered with some invalid taxels counts as
+  corrupt but stood for its own sequence number, so it explains none;
 - ``late``: frames that arrived more than ``LATE_PERIODS`` sample periods after
   the previous one (the stream stalled).
 """
@@ -60,7 +62,13 @@ class FrameCounters:
     garbage_bytes: int = 0
     dropped: int = 0
     late: int = 0
+    rejected: int = 0  # the part of ``corrupt`` that were whole frames refused (they explain sequence gaps)
     extra: dict[str, int] = field(default_factory=dict)
+
+    def reject(self) -> None:
+        """One whole frame refused (checksum, structure, ...): corrupt, and a sequence number used."""
+        self.corrupt += 1
+        self.rejected += 1
 
     def snapshot(self) -> dict[str, int]:
         return {"frames": self.frames, "corrupt": self.corrupt, "garbage_bytes": self.garbage_bytes,
@@ -102,7 +110,7 @@ class TactileReader:
         self._poll_s = poll_s
         self._last_seq: int | None = None
         self._last_t_ns: int | None = None
-        self._corrupt_seen = counters.corrupt
+        self._rejected_seen = counters.rejected
         self.error: DeviceError | None = None
         self.last_decoder_error = ""
         self._thread = threading.Thread(target=self._run, name=f"tactile-{name}", daemon=True)
@@ -186,7 +194,7 @@ class TactileReader:
                 self._fail(exc)
                 return
             except Exception as exc:  # a decoder bug must not kill the reader: count it, go on
-                self.counters.corrupt += 1
+                self.counters.reject()
                 self.counters.extra["decoder_errors"] = self.counters.extra.get("decoder_errors", 0) + 1
                 self.last_decoder_error = repr(exc)
                 continue
@@ -203,8 +211,8 @@ class TactileReader:
             request.done.set()
 
     def _account(self, sample: RawSample) -> None:
-        rejected = self.counters.corrupt - self._corrupt_seen  # frames the driver refused since the last sample
-        self._corrupt_seen = self.counters.corrupt
+        rejected = self.counters.rejected - self._rejected_seen  # frames the driver refused since the last sample
+        self._rejected_seen = self.counters.rejected
         if self._last_seq is not None:
             jump = sample.seq - self._last_seq
             if 1 < jump < SEQ_JUMP_MAX:

@@ -103,10 +103,23 @@ def test_gaps_explained_by_rejected_frames_are_not_dropped(reader):
     _biased(reader)
     reader.source.put(4)
     reader.wait_frame(3, timeout_s=2.0)
-    reader.counters.corrupt += 2  # the driver rejected two frames (checksum) in between
+    reader.counters.reject()  # the driver refused two frames (checksum) in between
+    reader.counters.reject()
     reader.source.put(7)
     reader.wait_frame(6, timeout_s=2.0)
-    assert reader.counters.dropped == 0
+    assert reader.counters.dropped == 0 and reader.counters.corrupt == 2
+
+
+def test_a_frame_delivered_with_invalid_taxels_explains_no_gap(reader):
+    """Its corrupt count is for its own taxels; it used its own sequence number (the old rule,
+    "corrupt since the last sample", let it excuse a lost frame beside it)."""
+    _biased(reader)
+    reader.source.put(4)
+    reader.wait_frame(3, timeout_s=2.0)
+    reader.counters.corrupt += 1  # the driver flagged a NaN taxel in frame 7 and delivers it
+    reader.source.put(7, valid=np.array([False] + [True] * (N - 1)))  # 5 and 6 never arrived
+    reader.wait_frame(6, timeout_s=2.0)
+    assert reader.counters.dropped == 2
 
 
 def test_a_decoder_bug_is_counted_and_the_reader_lives_on(reader):

@@ -61,9 +61,10 @@ def _sample_lines(n: int) -> bytes:
 
 
 def _drain(sensor) -> list:
-    """Read until loop:// is empty (a None alone may just mean 'a line that was not a sample')."""
+    """Read until loop:// and the bus's line buffer are empty (a None alone may just mean 'a line
+    that was not a sample')."""
     samples, port = [], sensor._bus.serialPortOrig
-    while port.in_waiting:
+    while port.in_waiting or b"\r" in sensor._bus._buffer or b"\a" in sensor._bus._buffer:
         sample = sensor._read_sample(0.0)
         if sample is not None:
             samples.append(sample)

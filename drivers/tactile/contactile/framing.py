@@ -92,7 +92,7 @@ class FrameParser:
             if result is _NEED_MORE:
                 return frames
             if result is _BAD:
-                self.counters.corrupt += 1
+                self.counters.reject()
                 del self._buf[:1]  # resync: search the next start marker
                 continue
             frame, length = result

@@ -134,7 +134,7 @@ class ContactileSensor(StreamingTactileSensor):
         with self._state:
             self._track_device(frame)
         if [len(s.pillars) for s in frame.sensors[:len(self._pad_sizes)]] != self._pad_sizes:
-            self.counters.corrupt += 1
+            self.counters.reject()
             self.counters.extra["layout_mismatch"] = self.counters.extra.get("layout_mismatch", 0) + 1
             return
         pillars = np.vstack([s.pillars for s in frame.sensors[:len(self._pad_sizes)]])

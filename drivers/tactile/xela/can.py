@@ -6,26 +6,22 @@ counts a sample with a missing taxel as dropped rather than publishing it half
 old. Raw values are counts along the taxel's own axes (x, y shear, z normal);
 ``perception.tactile.normalise`` turns them into newtons in the finger frame.
 
-An slcan adapter on a plain device path is opened through the
-``buffered://`` pyserial handler (see ``drivers.tactile.xela.protocol_buffered``): same
-bytes, a quarter of the CPU.
+An slcan adapter is read through ``LineSlcanBus`` (``drivers.tactile.xela.slcan_lines``):
+python-can's slcan bus, reading whole lines instead of one byte per call.
 """
 
 import time
 
 import can
 import numpy as np
-import serial
 
 from config.schema import FingerGeometry, TactileSensorConfig
 from core.errors import ConfigError, DeviceError
 from drivers.serial_port import resolve_serial_port
 from drivers.tactile.xela import tables as T
+from drivers.tactile.xela.slcan_lines import LineSlcanBus
 from drivers.tactile.reader import FrameCounters, Normaliser, RawSample
 from drivers.tactile.stream import StreamingTactileSensor
-
-if "drivers.tactile.xela" not in serial.protocol_handler_packages:
-    serial.protocol_handler_packages.append("drivers.tactile.xela")  # makes buffered:// known to pyserial
 
 _AXIS_SLICES = tuple(slice(first, first + size) for _, first, size in T.TAXEL_FIELDS)
 
@@ -95,8 +91,6 @@ def open_can_bus(config: TactileSensorConfig, *, slcan_settle_s: float = 2.0, co
                                                             config.serial_number, comports=comports)
         if not channel:
             raise ConfigError(f"tactile {config.name}: slcan needs `port` (e.g. /dev/ttyUSB1) or `can_channel`")
-        if "://" not in channel:
-            channel = "buffered://" + channel
         kwargs = dict(tty_baudrate=config.serial_baudrate, bitrate=config.can_bitrate, sleep_after_open=slcan_settle_s)
     elif interface == "socketcan":
         channel, kwargs = config.can_channel or "can0", {}  # the bit rate is set with `ip link`
@@ -105,6 +99,8 @@ def open_can_bus(config: TactileSensorConfig, *, slcan_settle_s: float = 2.0, co
     else:
         channel, kwargs = config.can_channel or config.name, {}
     try:
+        if interface == "slcan":
+            return LineSlcanBus(channel=channel, **kwargs)
         return can.Bus(interface=interface, channel=channel, **kwargs)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         raise DeviceError(f"tactile {config.name}: cannot open CAN {interface} channel {channel!r}: {exc}; "

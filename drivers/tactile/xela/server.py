@@ -110,7 +110,7 @@ class XelaServerSensor(StreamingTactileSensor):
             raise DeviceError(f"{self.name}: xela_server closed the connection")
         parsed = parse_server_message(text, self.config.server_sensor_key, self.layout.count)
         if parsed.status == "corrupt":
-            self.counters.corrupt += 1
+            self.counters.reject()
             return None
         if parsed.status != "sample":
             return None
