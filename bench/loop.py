@@ -8,7 +8,10 @@ tactile predicate in every cycle: back-to-back
 guarded touches of the XELA fingertip on the simulated table, the fingertip sampled by
 a tactile feed process at the sensor's rate. controller.rt's loop paces the cycles.
 
-Reported (JSON ``summary``): period-error p50/p99/p99.9/max and missed deadlines, whether
+Reported (JSON ``summary``): period-error p50/p99/p99.9/max and missed deadlines, the
+step's own CPU time per cycle (p50/p99/max) and wall time (p99/max), what caused the misses
+(late wake-up or long step) and the worst second's count, the misses of a bare loop (a step
+that does nothing, same thread, CPU and priority) run just before and just after, whether
 SCHED_FIFO was on, the worst guarded stop (cycles from the contact sample's arrival to
 the cycle that sent the hold), the envelope check's cost per cycle (p50/p99/max ms), and the Zenoh state round trip to the Panda bridge from
 ``bench/zenoh_rtt.py`` (null when that module is absent). ``--rt both`` runs without and
@@ -30,11 +33,13 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 SUMMARY_KEYS = ("cycles", "period_error_p50_ms", "period_error_p99_ms", "period_error_p999_ms",
-                "period_error_max_ms", "missed_deadlines", "rt_scheduling", "guarded_stop_cycles_max",
+                "period_error_max_ms", "missed_deadlines", "step_cpu_p50_ms", "step_cpu_p99_ms", "step_cpu_max_ms",
+                "step_time_p99_ms", "step_time_max_ms", "miss_causes", "worst_second_misses",
+                "bare_missed_before", "bare_missed_after", "rt_scheduling", "guarded_stop_cycles_max",
                 "envelope_check_p50_ms", "envelope_check_p99_ms", "envelope_check_max_ms",
                 "zenoh_rtt_p50_ms", "zenoh_rtt_p99_ms")
 START_CLEARANCE_M = 0.010  # the fingertip starts this far above the table
-TRAVEL_M = 0.030  # guarded travel per touch (contact after ~10 mm)
+TRAVEL_M = 0.014  # guarded travel per touch: contact after ~10 mm; never past the workspace floor (5 mm under the table)
 # Ruckig's home/retract moves at this fraction of the joint limits: at full joint speed the
 # fingertips would move ~0.5 m/s, over the envelope's tool speed limit (0.25 m/s).
 RETRACT_SPEED_SCALE = 0.1
@@ -51,6 +56,11 @@ def _args(argv):
     p.add_argument("--speed", type=float, default=0.02, help="guarded approach speed (m/s)")
     p.add_argument("--cpu", type=int, default=None,
                    help="pin the control process to this CPU (default with --rt on: the last one; -1: no pinning)")
+    p.add_argument("--isolate", choices=("on", "off"), default="on",
+                   help="with a pinned control CPU: move the fake controller, the tactile feed and ur_rtde's "
+                        "receive threads to the other CPUs (off: they may share the control CPU)")
+    p.add_argument("--gc-freeze", choices=("on", "off"), default="on",
+                   help="freeze the start-up heap before the loop (controller.rt_setup.freeze_heap)")
     p.add_argument("--zenoh-samples", type=int, default=2000, help="Zenoh round trips to time (0: skip)")
     return p.parse_args(argv)
 
@@ -84,7 +94,8 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
     from bench._loop_episodes import TouchEpisodes
     from controller import assembly
     from controller.rt import PeriodicLoop
-    from controller.rt_setup import disable_realtime, enable_realtime, prioritise_threads
+    from controller.rt_setup import (disable_realtime, enable_realtime, freeze_heap, pin_threads,
+                                     prioritise_threads, process_thread_ids)
     from drivers.ur5 import plan_line
     from sim_fakes.ur5 import FakeURProcess
 
@@ -98,19 +109,29 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
         arm.connect()
         io_threads = prioritise_threads(arm.arm.io_thread_ids(), RT_PRIORITY + 1) if status and status.fifo else ""
         _feed_ready(feed)
+        others = set(range(os.cpu_count())) - {cpu} if cpu is not None else set()
+        isolation = "off"
+        if args.isolate == "on" and others:  # the devices' stand-ins and ur_rtde's I/O off the control CPU
+            isolation = "; ".join(pin_threads(ids, others) for ids in (
+                process_thread_ids(fake.proc.pid), process_thread_ids(feed.pid), arm.arm.io_thread_ids()))
         T = arm.model.fk(arm.joint_state().q)
         T[2, 3] -= _nominal_tip_clearance(cfg, T) - START_CLEARANCE_M  # lower the tool: the fingertip just above
         arm.move_pose(T, speed_scale=0.8)
+        frozen = freeze_heap() if args.gc_freeze == "on" else 0
+        cycles = int(args.seconds * args.hz)
+        load_before = os.getloadavg()
+        # the bare loop: same thread, CPU and priority, the same processes and threads around it
+        bare_before = PeriodicLoop(args.hz).run(lambda: True, max_cycles=cycles)
         q0 = arm.joint_state().q
         path = plan_line(arm.model, q0, [0.0, 0.0, -1.0], TRAVEL_M)
         stream = arm.servo_stream(speed_scale=RETRACT_SPEED_SCALE)
         episodes = TouchEpisodes(stream, arm.model, path, channel, speed_m_s=args.speed, travel_m=TRAVEL_M,
                                  accel_m_s2=cfg.ur5.guarded_acceleration_m_s2, tau_f=cfg.tactile[0].tau_f,
                                  period_s=1.0 / args.hz)
-        load_before = os.getloadavg()
-        stats = PeriodicLoop(args.hz).run(episodes.step, max_cycles=int(args.seconds * args.hz))
-        load_after = os.getloadavg()
+        stats = PeriodicLoop(args.hz).run(episodes.step, max_cycles=cycles)
         stream.finish()
+        bare_after = PeriodicLoop(args.hz).run(lambda: True, max_cycles=cycles)
+        load_after = os.getloadavg()
     finally:
         arm.close()
         if status is not None:
@@ -119,14 +140,23 @@ def _run(mode: str, args, channel, feed, cfg) -> dict:
         fake.stop()
     cost_ms = np.array(stream.cost_samples_ns, float) / 1e6
     p50, p99 = np.percentile(cost_ms, [50, 99]) if cost_ms.size else (float("nan"),) * 2
-    summary = dict(stats.summary(), rt_scheduling=bool(status and status.fifo),
+    summary = dict(stats.summary(), step_cpu_p50_ms=stats.step_cpu_p50_ms, step_cpu_p99_ms=stats.step_cpu_p99_ms,
+                   step_cpu_max_ms=stats.step_cpu_max_ms, step_time_p99_ms=stats.step_time_p99_ms,
+                   step_time_max_ms=stats.step_time_max_ms, miss_causes=stats.miss_causes,
+                   worst_second_misses=stats.worst_second_misses, bare_missed_before=bare_before.missed_deadlines,
+                   bare_missed_after=bare_after.missed_deadlines, rt_scheduling=bool(status and status.fifo),
                    guarded_stop_cycles_max=episodes.stop_cycles_max(), envelope_check_p50_ms=round(float(p50), 4),
                    envelope_check_p99_ms=round(float(p99), 4),
                    envelope_check_max_ms=round(float(cost_ms.max()), 4) if cost_ms.size else None)
     contacts = [t for t in episodes.touches if t["contacted"]]
     return {"mode": mode, "summary": summary,
             "details": {"realtime": status.message if status else "default scheduler (SCHED_OTHER), memory not locked",
-                        "ur_rtde_threads": io_threads, "cpu": cpu,
+                        "ur_rtde_threads": io_threads, "cpu": cpu, "isolation": isolation,
+                        "gc_frozen_objects": frozen,
+                        "bare_loop_before": dict(bare_before.summary(), miss_causes=bare_before.miss_causes,
+                                                 worst_second_misses=bare_before.worst_second_misses),
+                        "bare_loop_after": dict(bare_after.summary(), miss_causes=bare_after.miss_causes,
+                                                worst_second_misses=bare_after.worst_second_misses),
                         "histogram_us": stats.histogram, "wake_latency_max_ms": stats.wake_latency_max_ms,
                         "step_time_max_ms": stats.step_time_max_ms, "touches": len(episodes.touches),
                         "contacts": len(contacts),

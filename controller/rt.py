@@ -8,7 +8,13 @@ skips the releases it can no longer meet instead of running a burst of late cycl
 
 Statistics: the period error is ``|actual period - nominal period|`` between
 consecutive wake-ups (p50, p99, p99.9, max, and a histogram), plus the count of missed
-deadlines. The garbage collector is paused while the loop runs (its pauses are ms).
+deadlines; the step's own time per cycle, as wall time (wake-up to return) and as the
+thread's CPU time (``time.thread_time_ns``: what the step computed, without the time it
+was preempted or waited for the interpreter lock), p50/p99/max each; and each miss's
+cause: ``late_wake`` when the loop woke more than half a period after its release (the
+scheduler, not the loop), else ``long_step`` (the step ran past the next release). ``worst_second_misses`` is the
+largest count in any one second of cycles (a burst). The garbage collector is paused
+while the loop runs (its pauses are ms).
 
 Process set-up for the loop lives in ``controller/rt_setup.py`` (SCHED_FIFO, mlockall,
 single-threaded BLAS).
@@ -38,6 +44,13 @@ class LoopStats:
     period_error_max_ms: float
     wake_latency_max_ms: float
     step_time_max_ms: float
+    step_time_p50_ms: float = 0.0
+    step_time_p99_ms: float = 0.0
+    step_cpu_p50_ms: float = 0.0
+    step_cpu_p99_ms: float = 0.0
+    step_cpu_max_ms: float = 0.0
+    miss_causes: dict = field(default_factory=dict)  # "long_step" / "late_wake" -> missed deadlines
+    worst_second_misses: int = 0
     histogram: dict = field(default_factory=dict)  # "lo-hi us" -> count
 
     def summary(self) -> dict:
@@ -60,31 +73,35 @@ class PeriodicLoop:
         """Run the loop; at least one of ``max_cycles``/``duration_s`` bounds it unless step() does."""
         budget = max_cycles if max_cycles is not None else (
             int(duration_s * self.hz) if duration_s is not None else None)
-        wakes, lateness, work = [], [], []
-        missed, period, clock = 0, self.period_ns, self.clock
+        wakes, lateness, work, cpu, misses = [], [], [], [], []  # misses: (cycle, deadlines, cause)
+        missed, period, clock, thread_time = 0, self.period_ns, self.clock, time.thread_time_ns
         gc_was_enabled = gc.isenabled()
         gc.disable()
         try:
             release = clock() + period
             while budget is None or len(wakes) < budget:
                 self._wait_until(release)
-                woke = clock()
+                woke, cpu0 = clock(), thread_time()
                 keep_going = step()
-                done = clock()
+                done, cpu1 = clock(), thread_time()
                 wakes.append(woke)
                 lateness.append(woke - release)
                 work.append(done - woke)
+                cpu.append(cpu1 - cpu0)
                 if not keep_going:
                     break
                 release += period
                 if done > release:  # this cycle's work overran into the next period
                     skipped = (done - release) // period + 1
                     missed += skipped
+                    late = lateness[-1] > period // 2
+                    misses.append((len(wakes) - 1, skipped, "late_wake" if late else "long_step"))
                     release += skipped * period
         finally:
             if gc_was_enabled:
                 gc.enable()
-        return self._stats(np.array(wakes, np.int64), np.array(lateness), np.array(work), missed)
+        return self._stats(np.array(wakes, np.int64), np.array(lateness), np.array(work), np.array(cpu), missed,
+                           misses)
 
     def _wait_until(self, release: int) -> None:
         clock = self.clock
@@ -94,12 +111,22 @@ class PeriodicLoop:
         while clock() < release:
             pass
 
-    def _stats(self, wakes: np.ndarray, lateness: np.ndarray, work: np.ndarray, missed: int) -> LoopStats:
+    def _stats(self, wakes: np.ndarray, lateness: np.ndarray, work: np.ndarray, cpu: np.ndarray, missed: int,
+               misses: list) -> LoopStats:
         errors_us = np.abs(np.diff(wakes) - self.period_ns) / 1e3 if wakes.size > 1 else np.zeros(1)
         p50, p99, p999 = np.percentile(errors_us, [50, 99, 99.9])
         counts, _ = np.histogram(errors_us, bins=list(HISTOGRAM_EDGES_US) + [np.inf])
         labels = [f"{lo}-{hi}us" for lo, hi in zip(HISTOGRAM_EDGES_US, HISTOGRAM_EDGES_US[1:])]
         labels.append(f">{HISTOGRAM_EDGES_US[-1]}us")
+        work_p50, work_p99 = np.percentile(work, [50, 99]) / 1e6 if work.size else (0.0, 0.0)
+        cpu_p50, cpu_p99, cpu_max = (*(np.percentile(cpu, [50, 99]) / 1e6), cpu.max() / 1e6) if cpu.size \
+            else (0.0, 0.0, 0.0)
+        causes = {"long_step": 0, "late_wake": 0}
+        per_second: dict[int, int] = {}
+        for cycle, deadlines, cause in misses:
+            causes[cause] += deadlines
+            second = int(cycle // self.hz)
+            per_second[second] = per_second.get(second, 0) + deadlines
         return LoopStats(
             hz=self.hz, cycles=int(wakes.size), missed_deadlines=int(missed),
             period_error_p50_ms=round(float(p50) / 1e3, 4), period_error_p99_ms=round(float(p99) / 1e3, 4),
@@ -107,4 +134,8 @@ class PeriodicLoop:
             period_error_max_ms=round(float(errors_us.max()) / 1e3, 4),
             wake_latency_max_ms=round(float(lateness.max()) / 1e6, 4) if lateness.size else 0.0,
             step_time_max_ms=round(float(work.max()) / 1e6, 4) if work.size else 0.0,
+            step_time_p50_ms=round(float(work_p50), 4), step_time_p99_ms=round(float(work_p99), 4),
+            step_cpu_p50_ms=round(float(cpu_p50), 4), step_cpu_p99_ms=round(float(cpu_p99), 4),
+            step_cpu_max_ms=round(float(cpu_max), 4),
+            miss_causes=causes, worst_second_misses=max(per_second.values(), default=0),
             histogram={label: int(c) for label, c in zip(labels, counts)})

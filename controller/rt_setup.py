@@ -73,6 +73,26 @@ def prioritise_threads(thread_ids, priority: int) -> str:
     return f"threads {', '.join(done) or '(none)'} at SCHED_FIFO {priority}"
 
 
+def process_thread_ids(pid: int) -> list[int]:
+    """Linux thread ids of process ``pid`` (``/proc/PID/task``); empty when it is gone."""
+    try:
+        return sorted(int(t) for t in os.listdir(f"/proc/{pid}/task"))
+    except (FileNotFoundError, ProcessLookupError):
+        return []
+
+
+def pin_threads(thread_ids, cpus) -> str:
+    """CPU affinity ``cpus`` for each thread (Linux applies affinity per thread); says what it did."""
+    done = []
+    for tid in thread_ids:
+        try:
+            os.sched_setaffinity(tid, cpus)
+            done.append(str(tid))
+        except (PermissionError, OSError) as e:
+            return f"could not pin thread {tid} to CPUs {sorted(cpus)} ({e})"
+    return f"threads {', '.join(done) or '(none)'} on CPUs {sorted(cpus)}"
+
+
 def disable_realtime() -> None:
     """Back to the default scheduler and pageable memory (for a comparison run)."""
     try:

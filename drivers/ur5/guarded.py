@@ -56,8 +56,11 @@ class GuardedMoveResult:
 
     @property
     def stop_cycles(self) -> int | None:
-        """Cycles from the one that saw the contact to the one whose setpoint stopped advancing."""
-        return None if self.stop_cycle is None else self.stop_cycle - self.contact_cycle
+        """Cycles from the one that saw the contact to the one whose setpoint stopped advancing
+        (None without a contact: a move that ran its whole travel stopped for no contact)."""
+        if self.stop_cycle is None or self.contact_cycle is None:
+            return None
+        return self.stop_cycle - self.contact_cycle
 
 
 def plan_line(model: RobotModel, q_start, direction_base, max_travel_m: float,

@@ -73,3 +73,26 @@ def test_realtime_setup_says_what_it_got():
         assert "SCHED_FIFO priority 10" in message
     else:
         assert "not permitted" in message or "unavailable" in message
+
+
+def test_the_steps_own_time_and_each_misss_cause_are_reported():
+    import gc
+
+    n, gc_on = [0], []
+
+    def step():
+        n[0] += 1
+        gc_on.append(gc.isenabled())
+        if n[0] == 20:
+            end = time.perf_counter() + 0.0045  # computes for two periods and a bit
+            while time.perf_counter() < end:
+                pass
+        return True
+    stats = PeriodicLoop(500).run(step, max_cycles=50)
+    assert not any(gc_on) and gc.isenabled()  # no collection pauses inside the loop, restored after
+    # wall time holds the whole 4.5 ms; CPU time only what the thread got (a loaded machine preempts it)
+    assert stats.step_time_max_ms >= 4.5 and 1.0 <= stats.step_cpu_max_ms <= stats.step_time_max_ms + 0.1
+    assert stats.step_cpu_p50_ms <= stats.step_cpu_p99_ms <= stats.step_cpu_max_ms
+    assert stats.step_time_p50_ms < 1.0 <= stats.step_time_max_ms
+    assert stats.miss_causes["long_step"] >= 2 and stats.worst_second_misses >= 2
+    assert sum(stats.miss_causes.values()) == stats.missed_deadlines

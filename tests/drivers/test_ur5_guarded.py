@@ -107,3 +107,12 @@ def test_protective_stop_during_guarded_move_then_recovery(arm, fake, cell, abov
     arm.recover(operator_ack=True)  # unlock (retried past the controller's refusal delay) + re-upload
     assert arm.safety_state() is SafetyState.NORMAL
     arm.move_joints(above_table, speed_scale=1.0, timeout_s=5.0)
+
+
+def test_a_move_that_ran_its_whole_travel_has_no_stop_cycles():
+    """It stopped at max travel, not on a contact (this raised TypeError and ended `cell bench loop`)."""
+    from drivers.ur5.guarded import GuardedMoveResult
+
+    result = GuardedMoveResult(contacted=False, reason="max_travel", travel_m=0.014, cycles=400, stop_cycle=380)
+    assert result.stop_cycles is None
+    assert GuardedMoveResult(True, "contact", 0.01, 300, contact_cycle=250, stop_cycle=251).stop_cycles == 1
