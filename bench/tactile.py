@@ -151,11 +151,14 @@ def _match(events, onsets):
 
 
 def _per_frame(arrivals, writes) -> dict:
-    """Write -> decoded and write -> consumer (ms) of every frame whose write the fake logged."""
+    """Write -> decoded and write -> consumer (ms) of every frame whose write the fake logged, and how
+    many of those never reached the consumer (the ground truth for ``dropped`` + ``corrupt``)."""
     written = dict(writes)
     pairs = [(t_event, t_frame, written[seq]) for t_event, t_frame, seq in arrivals if seq in written]
     a = np.array(pairs, dtype=np.int64).reshape(-1, 3)
-    return {"frames": len(pairs), "write_to_consumer": _percentiles(((a[:, 0] - a[:, 2]) / 1e6).tolist()),
+    never = len(set(written) - {seq for _, _, seq in arrivals})
+    return {"frames": len(pairs), "written": len(written), "never_delivered": never,
+            "write_to_consumer": _percentiles(((a[:, 0] - a[:, 2]) / 1e6).tolist()),
             "write_to_decoded": _percentiles(((a[:, 1] - a[:, 2]) / 1e6).tolist())}
 
 
@@ -199,6 +202,9 @@ def run(args) -> dict:
         contactile = ContactileSensor(ct_cfg, finger, normaliser_for(ct_cfg))
         sensors = [contactile] if args.contactile_only else [xela, contactile]
         robotiq = robotiq_latency(config, ports["robotiq"], args.robotiq_polls)
+        # The drivers are built: what lives now stays. Before the streams start: the collection that
+        # precedes the freeze holds the interpreter lock for tens of ms (a reader would overflow its pty).
+        frozen = 0 if args.no_gc_freeze else freeze_heap()
         with contextlib.ExitStack() as stack:
             baseline = stack.enter_context(BareBaseline(args.rt_priority, args.peer_rt_priority)) if args.baseline \
                 else None
@@ -207,7 +213,6 @@ def run(args) -> dict:
                 s.start()
             consumers = [stack.enter_context(Consumer(s, s.config.tau_f, pressed_taxels(config, s.name)[2]))
                          for s in sensors]
-            frozen = 0 if args.no_gc_freeze else freeze_heap()  # the drivers are built: what lives now stays
             gc_pauses = stack.enter_context(GcPauses())
             before = {s.name: s.health().counters for s in sensors}
             cpu0 = {s.name: _thread_cpu_s(s.reader.thread) for s in sensors}
@@ -219,12 +224,12 @@ def run(args) -> dict:
             time.sleep(args.seconds)  # the measurement window: the threads do the work
             t0.value = 0  # release: no press straddles the end
             time.sleep(0.25)  # let the readers finish what is in flight
-            parent.send("end")  # the fakes snapshot their overflow counters again
-            bare = baseline.stop() if baseline is not None else None
-            gc_summary = dict(gc_pauses.summary(), frozen_at_start=frozen)
             wall = time.monotonic() - wall0
             cpu = {s.name: (_thread_cpu_s(s.reader.thread) - cpu0[s.name]) / wall * 100 for s in sensors}
             after = {s.name: s.health().counters for s in sensors}
+            parent.send("end")  # the fakes snapshot their overflow counters: the same window as the drivers'
+            bare = baseline.stop() if baseline is not None else None
+            gc_summary = dict(gc_pauses.summary(), frozen_at_start=frozen)
             after["scheduling"] = {s.name: driver_scheduling for s in sensors}
         parent.send("stop")
         log = parent.recv() if parent.poll(10) else None
@@ -256,7 +261,8 @@ def _report(args, sensors, consumers, before, after, cpu, log, robotiq, wall):
             "repeated_events": repeats, "false_contact_frames": c.false_contact_frames,
             "latency_write_to_consumer": _percentiles(latency), "latency_write_to_decoded": _percentiles(decode),
             "sampling_delay_max_ms": round(1000.0 / s.rate_hz, 3),
-            "dropped": delta["dropped"], "corrupt_detected": delta["corrupt"], "late": delta["late"],
+            "dropped": delta["dropped"], "corrupt_detected": delta["corrupt"], "rejected_frames": delta["rejected"],
+            "late": delta["late"],
             "garbage_bytes": delta["garbage_bytes"], "corrupt_injected": log.injected[s.name] if log else None,
             "fake_frames_sent": log.frames[s.name] if log else None,
             "fake_overflow_bytes": log.overflow_bytes.get(s.name) if log else None,

@@ -37,6 +37,7 @@ from drivers.interfaces import TactileFrame
 
 LATE_PERIODS = 2.5  # an inter-arrival gap this many periods long marks a stall
 SEQ_JUMP_MAX = 1_000_000  # larger forward jumps are device restarts/wraps, not drops
+REJECT_CREDIT_SAMPLES = 64  # a refused frame explains a missing sequence number among the next this many samples
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,8 @@ class FrameCounters:
         self.rejected += 1
 
     def snapshot(self) -> dict[str, int]:
-        return {"frames": self.frames, "corrupt": self.corrupt, "garbage_bytes": self.garbage_bytes,
-                "dropped": self.dropped, "late": self.late, **self.extra}
+        return {"frames": self.frames, "corrupt": self.corrupt, "rejected": self.rejected,
+                "garbage_bytes": self.garbage_bytes, "dropped": self.dropped, "late": self.late, **self.extra}
 
 
 class Normaliser(Protocol):
@@ -111,6 +112,7 @@ class TactileReader:
         self._last_seq: int | None = None
         self._last_t_ns: int | None = None
         self._rejected_seen = counters.rejected
+        self._credit = self._credit_left = 0  # refused frames not yet matched with a sequence gap
         self.error: DeviceError | None = None
         self.last_decoder_error = ""
         self._thread = threading.Thread(target=self._run, name=f"tactile-{name}", daemon=True)
@@ -211,12 +213,23 @@ class TactileReader:
             request.done.set()
 
     def _account(self, sample: RawSample) -> None:
-        rejected = self.counters.rejected - self._rejected_seen  # frames the driver refused since the last sample
+        # Frames the driver refused since the last sample are a credit against the next gaps. A driver
+        # may decode several frames per read and refuse one among them before handing any over, so the
+        # refusal can be counted before the samples that precede it in the stream: the credit waits for
+        # its gap (up to REJECT_CREDIT_SAMPLES samples) instead of being spent on a sample without one.
+        refused = self.counters.rejected - self._rejected_seen
         self._rejected_seen = self.counters.rejected
+        if refused:
+            self._credit, self._credit_left = self._credit + refused, REJECT_CREDIT_SAMPLES
         if self._last_seq is not None:
             jump = sample.seq - self._last_seq
             if 1 < jump < SEQ_JUMP_MAX:
-                self.counters.dropped += max(0, jump - 1 - rejected)
+                explained = min(jump - 1, self._credit)
+                self._credit -= explained
+                self.counters.dropped += jump - 1 - explained
+        self._credit_left -= 1
+        if self._credit_left <= 0:
+            self._credit = 0  # refusals no gap claimed (e.g. a false start marker inside a frame's floats)
         if self._last_t_ns is not None and sample.t_ns - self._last_t_ns > LATE_PERIODS * 1e9 / self.rate_hz:
             self.counters.late += 1
         self._last_seq, self._last_t_ns = sample.seq, sample.t_ns

@@ -110,6 +110,28 @@ def test_gaps_explained_by_rejected_frames_are_not_dropped(reader):
     assert reader.counters.dropped == 0 and reader.counters.corrupt == 2
 
 
+def test_a_frame_refused_before_the_samples_decoded_with_it_still_explains_its_gap(reader):
+    """One read decoded frames 4 (good), 5 (bad checksum) and 6 (good): the driver counted the
+    refusal before handing over 4. The old rule spent that credit on 4 (no gap) and counted 5 as
+    dropped at 6; the frame was corrupt, not dropped."""
+    _biased(reader)
+    reader.counters.reject()  # frame 5, refused while decoding the batch
+    reader.source.put(4)
+    reader.source.put(6)
+    reader.wait_frame(5, timeout_s=2.0)
+    assert reader.counters.dropped == 0 and reader.counters.corrupt == 1
+
+
+def test_a_refusal_no_gap_claims_expires(reader):
+    _biased(reader)
+    reader.counters.reject()  # e.g. a false start marker inside a frame's floats: no frame lost
+    for seq in range(4, 4 + 70):  # more than REJECT_CREDIT_SAMPLES samples without a gap
+        reader.source.put(seq)
+    reader.source.put(4 + 70 + 1)  # then one frame really is lost
+    reader.wait_frame(4 + 70, timeout_s=2.0)
+    assert reader.counters.dropped == 1
+
+
 def test_a_frame_delivered_with_invalid_taxels_explains_no_gap(reader):
     """Its corrupt count is for its own taxels; it used its own sequence number (the old rule,
     "corrupt since the last sample", let it excuse a lost frame beside it)."""
