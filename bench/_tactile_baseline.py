@@ -2,7 +2,8 @@
 
 The same transport as the Contactile driver (a pty written by a ``PtyDevice``, read with
 pyserial's ``read(in_waiting or 1)`` and the same timeout) with nothing else: 32-byte
-frames (marker, uint32 counter, uint64 ``CLOCK_MONOTONIC`` ns taken just before the write)
+frames by default (``frame_bytes``: 607 is the Contactile frame, for the drops: a pty holds
+20 KiB, 640 ms of 32-byte frames but 33 ms of Contactile ones) (marker, uint32 counter, uint64 ``CLOCK_MONOTONIC`` ns taken just before the write)
 and one reader that splits them and timestamps every frame. Latency = the reader's
 ``time.monotonic_ns()`` after the read - the stamp in the frame; dropped = counter gaps.
 
@@ -23,7 +24,8 @@ import serial
 from bench._tactile_peers import set_process_priority
 from sim_fakes.pty_peer import PtyDevice
 
-FRAME = struct.Struct("<4sIQ16x")  # 32 bytes
+HEADER = struct.Struct("<4sIQ")  # marker, counter, write time; padded to the frame size
+FRAME_BYTES = 32
 MARKER = b"\xa5\x5a\xc3\x3c"
 RATE_HZ = 1000.0
 READ_TIMEOUT_S = 0.01  # the Contactile driver's serial read timeout
@@ -33,19 +35,19 @@ START_TIMEOUT_S = 30.0
 class BareStream(PtyDevice):
     """The device side: one 32-byte frame per period."""
 
-    def __init__(self, rate_hz: float = RATE_HZ):
+    def __init__(self, rate_hz: float = RATE_HZ, frame_bytes: int = FRAME_BYTES):
         super().__init__(rate_hz, name="bare")
-        self.seq = 0
+        self.seq, self.padding = 0, bytes(frame_bytes - HEADER.size)
 
     def on_tick(self, now_ns: int) -> bytes:
         self.seq += 1
-        return FRAME.pack(MARKER, self.seq, time.monotonic_ns())
+        return HEADER.pack(MARKER, self.seq, time.monotonic_ns()) + self.padding
 
 
-def run_bare_writer(rt_priority: int, conn) -> None:
+def run_bare_writer(rt_priority: int, frame_bytes: int, conn) -> None:
     """Writer process: stream until told to stop, then report what was sent and lost."""
     scheduling = set_process_priority(rt_priority)
-    with BareStream() as device:
+    with BareStream(frame_bytes=frame_bytes) as device:
         conn.send(device.port)
         conn.recv()  # "mark": the window opens
         start_seq, start_overflow = device.seq, device.peer.overflow_bytes
@@ -55,11 +57,11 @@ def run_bare_writer(rt_priority: int, conn) -> None:
     conn.close()
 
 
-def run_bare_reader(port: str, rt_priority: int, conn) -> None:
+def run_bare_reader(port: str, rt_priority: int, frame_bytes: int, conn) -> None:
     """Reader process: read and timestamp every frame; keep those after "mark", report at "stop"."""
     scheduling = set_process_priority(rt_priority)
     link = serial.Serial(port, timeout=READ_TIMEOUT_S)
-    buf, size, n0, garbage = b"", FRAME.size, None, 0
+    buf, size, n0, garbage = b"", frame_bytes, None, 0
     seqs, latency = [], []
     conn.send("ready")
     try:
@@ -73,7 +75,7 @@ def run_bare_reader(port: str, rt_priority: int, conn) -> None:
                     garbage += skip
                     buf = buf[skip:]
                     continue
-                _, seq, t_write = FRAME.unpack_from(buf)
+                _, seq, t_write = HEADER.unpack_from(buf)
                 buf = buf[size:]
                 seqs.append(seq)
                 latency.append(now - t_write)
@@ -91,8 +93,11 @@ def run_bare_reader(port: str, rt_priority: int, conn) -> None:
 class BareBaseline:
     """Both processes; ``mark()`` opens the window, ``stop()`` closes it and returns the figures."""
 
-    def __init__(self, rt_priority: int, peer_rt_priority: int):
-        self.rt_priority, self.peer_rt_priority = rt_priority, peer_rt_priority
+    def __init__(self, rt_priority: int, peer_rt_priority: int, frame_bytes: int = FRAME_BYTES):
+        if not HEADER.size <= frame_bytes <= 4096:
+            raise ValueError(f"baseline frame size {frame_bytes} bytes: use {HEADER.size}..4096 "
+                             f"(32 is the issue's bare reader, 607 the Contactile frame)")
+        self.rt_priority, self.peer_rt_priority, self.frame_bytes = rt_priority, peer_rt_priority, frame_bytes
         self._ctx = mp.get_context("spawn")
         self._procs = []
 
@@ -107,8 +112,8 @@ class BareBaseline:
 
     def __enter__(self):
         try:
-            self._writer, port = self._spawn(run_bare_writer, self.peer_rt_priority)
-            self._reader, _ = self._spawn(run_bare_reader, port, self.rt_priority)
+            self._writer, port = self._spawn(run_bare_writer, self.peer_rt_priority, self.frame_bytes)
+            self._reader, _ = self._spawn(run_bare_reader, port, self.rt_priority, self.frame_bytes)
         except BaseException:
             self.__exit__()
             raise
@@ -125,7 +130,7 @@ class BareBaseline:
         written = self._writer.recv() if self._writer.poll(10) else {}
         seqs = np.asarray(read["seqs"], np.int64)
         gaps = np.diff(seqs) - 1 if seqs.size > 1 else np.zeros(0)
-        return {"transport": "pty/pyserial", "rate_hz": RATE_HZ, "frame_bytes": FRAME.size, "frames": int(seqs.size),
+        return {"transport": "pty/pyserial", "rate_hz": RATE_HZ, "frame_bytes": self.frame_bytes, "frames": int(seqs.size),
                 "latency_write_to_read": _stats(np.asarray(read["latency_ns"], float) / 1e6),
                 "dropped": int(gaps[gaps > 0].sum()), "garbage_bytes": read.get("garbage_bytes"),
                 "fake_overflow_bytes": written.get("overflow_bytes"), "frames_sent": written.get("frames_sent"),

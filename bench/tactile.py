@@ -54,6 +54,8 @@ def _parse(argv):
     p.add_argument("--baseline", action="store_true",
                    help="beside the drivers, a bare pyserial reader of a 1 kHz pty stream in its own processes; "
                         "report both and the ratios")
+    p.add_argument("--baseline-frame-bytes", type=int, default=32,
+                   help="the bare stream's frame size (607: the Contactile frame's, for comparing drops)")
     p.add_argument("--contactile-only", action="store_true",
                    help="read only the Contactile (the XELA fake still runs): its own cost without the other reader")
     p.add_argument("--no-gc-freeze", action="store_true",
@@ -206,8 +208,10 @@ def run(args) -> dict:
         # precedes the freeze holds the interpreter lock for tens of ms (a reader would overflow its pty).
         frozen = 0 if args.no_gc_freeze else freeze_heap()
         with contextlib.ExitStack() as stack:
-            baseline = stack.enter_context(BareBaseline(args.rt_priority, args.peer_rt_priority)) if args.baseline \
-                else None
+            baseline = None
+            if args.baseline:
+                baseline = stack.enter_context(BareBaseline(args.rt_priority, args.peer_rt_priority,
+                                                            args.baseline_frame_bytes))
             for s in sensors:
                 stack.enter_context(s)
                 s.start()
