@@ -180,3 +180,50 @@ def test_no_single_byte_corruption_is_ever_accepted(position, flip):
 def test_valid_frames_between_garbage_all_come_through(items):
     stream = b"".join(garbage + build(seq, 0, _pads()) for seq, garbage in items)
     assert [f.seq for f in FrameParser().feed(stream)] == [seq for seq, _ in items]
+
+
+# --- the layout cache: the same frames as the full decoder --------------------------------
+
+def _same_frame(a, b):
+    assert (a.seq, a.t_us, a.other_blocks) == (b.seq, b.t_us, b.other_blocks) and len(a.sensors) == len(b.sensors)
+    for x, y in zip(a.sensors, b.sensors):
+        assert np.array_equal(x.pillars, y.pillars) and x.slip == y.slip
+        for f in ("global_ft", "slip_states", "friction"):
+            u, v = getattr(x, f), getattr(y, f)
+            assert (u is None) == (v is None) and (u is None or np.array_equal(u, v))
+
+
+@FUZZ
+@given(st.lists(st.tuples(st.integers(0, 2**32 - 1), st.booleans(), st.integers(0, 3), st.sampled_from([(9, 9), (9, 4)])),
+                min_size=2, max_size=8))
+def test_frames_read_through_the_cached_layout_equal_the_full_decoders(specs):
+    """Values, counters and slip states change from frame to frame; slip blocks and pillar counts come
+    and go (a new structure must fall back to the full decoder, never be read at the old places)."""
+    from drivers.tactile.contactile.framing import decode_packet
+
+    stream = []
+    for i, (counter, slip_on, state, counts) in enumerate(specs):
+        pads = _pads(i, counts)
+        slip = [(np.full(len(p), state % 4 - 1, np.int8), np.full(len(p), 0.5), state % 3, 0.4, 1.5) for p, _ in pads] \
+            if slip_on else None
+        stream.append(build(counter, counter * 7, pads, slip=slip))
+    parser = FrameParser()
+    frames = [f for raw in stream for f in parser.feed(raw)]
+    assert len(frames) == len(stream)
+    for raw, frame in zip(stream, frames):
+        _same_frame(frame, decode_packet(raw[4:-6]))
+    # every frame after a structurally identical one took the fast path
+    structures = [(slip_on, counts) for _, slip_on, _, counts in specs]
+    repeats = sum(a == b for a, b in zip(structures, structures[1:]))
+    assert parser.fast_decodes == repeats
+
+
+def test_a_frame_whose_structure_bytes_differ_falls_back_to_the_full_decoder():
+    """Same length, checksum valid, but the pillar entries' type is not 2: the full decoder refuses it."""
+    parser = FrameParser()
+    assert len(parser.feed(_frame(1))) == 1
+    wrong_type = build(2, 2000, _pads(2), entry_type=3)
+    assert len(wrong_type) == len(_frame(2))
+    frames = parser.feed(wrong_type + _frame(3))
+    assert [f.seq for f in frames] == [3] and parser.counters.corrupt == 1
+    assert parser.fast_decodes == 1  # frame 3 only: the refused one was not read at the cached places
