@@ -178,7 +178,7 @@ def _compare(result: dict, bare: dict) -> dict:
     result["targets"].update({
         "contactile_p99_within_3x_bare": ratios["contactile_every_frame_p99"] is not None
         and ratios["contactile_every_frame_p99"] <= 3.0,
-        "no_frames_dropped_like_bare": result["summary"]["dropped_frames"] == 0})
+        "no_frames_dropped_any_sensor": result["summary"]["dropped_frames"] == 0})
     return ratios
 
 

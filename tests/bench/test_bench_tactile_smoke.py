@@ -30,5 +30,5 @@ def test_bench_tactile_writes_the_summary(tmp_path, capsys):
     assert every["frames"] > 100
     assert result["ratios"]["contactile_every_frame_p99"] == round(
         every["write_to_consumer"]["p99_ms"] / bare["latency_write_to_read"]["p99_ms"], 2)
-    assert {"contactile_p99_within_3x_bare", "no_frames_dropped_like_bare"} <= set(result["targets"])
+    assert {"contactile_p99_within_3x_bare", "no_frames_dropped_any_sensor"} <= set(result["targets"])
     assert result["run"]["gc"]["frozen_at_start"] > 0  # controller.rt_setup.freeze_heap ran
