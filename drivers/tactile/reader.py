@@ -14,9 +14,11 @@ Counters (all ``int``, reported through ``health()``):
   invalid marker, NaN/out-of-range, undecodable bytes);
 - ``garbage_bytes``: bytes skipped between frames while re-synchronising;
 - ``dropped``: samples the device sent that never became frames and that no
-  rejected input explains (sequence gaps beyond the corrupt frames counted in
-  between, CAN samples missing a taxel frame that never arrived), plus frames a
-  full subscriber queue refused;
+  rejected input explains (sequence gaps beyond the frames refused in between,
+  CAN samples missing a taxel frame that never arrived), plus frames a full
+  subscriber queue refused. Only whole frames the driver refused (``rejected``,
+  internal) explain a gap; a frame delivered with some invalid taxels counts as
+  corrupt but stood for its own sequence number, so it explains none;
 - ``late``: frames that arrived more than ``LATE_PERIODS`` sample periods after
   the previous one (the stream stalled).
 """
@@ -35,6 +37,7 @@ from drivers.interfaces import TactileFrame
 
 LATE_PERIODS = 2.5  # an inter-arrival gap this many periods long marks a stall
 SEQ_JUMP_MAX = 1_000_000  # larger forward jumps are device restarts/wraps, not drops
+REJECT_CREDIT_SAMPLES = 64  # a refused frame explains a missing sequence number among the next this many samples
 
 
 @dataclass(frozen=True)
@@ -60,11 +63,17 @@ class FrameCounters:
     garbage_bytes: int = 0
     dropped: int = 0
     late: int = 0
+    rejected: int = 0  # the part of ``corrupt`` that were whole frames refused (they explain sequence gaps)
     extra: dict[str, int] = field(default_factory=dict)
 
+    def reject(self) -> None:
+        """One whole frame refused (checksum, structure, ...): corrupt, and a sequence number used."""
+        self.corrupt += 1
+        self.rejected += 1
+
     def snapshot(self) -> dict[str, int]:
-        return {"frames": self.frames, "corrupt": self.corrupt, "garbage_bytes": self.garbage_bytes,
-                "dropped": self.dropped, "late": self.late, **self.extra}
+        return {"frames": self.frames, "corrupt": self.corrupt, "rejected": self.rejected,
+                "garbage_bytes": self.garbage_bytes, "dropped": self.dropped, "late": self.late, **self.extra}
 
 
 class Normaliser(Protocol):
@@ -102,7 +111,8 @@ class TactileReader:
         self._poll_s = poll_s
         self._last_seq: int | None = None
         self._last_t_ns: int | None = None
-        self._corrupt_seen = counters.corrupt
+        self._rejected_seen = counters.rejected
+        self._credit = self._credit_left = 0  # refused frames not yet matched with a sequence gap
         self.error: DeviceError | None = None
         self.last_decoder_error = ""
         self._thread = threading.Thread(target=self._run, name=f"tactile-{name}", daemon=True)
@@ -186,7 +196,7 @@ class TactileReader:
                 self._fail(exc)
                 return
             except Exception as exc:  # a decoder bug must not kill the reader: count it, go on
-                self.counters.corrupt += 1
+                self.counters.reject()
                 self.counters.extra["decoder_errors"] = self.counters.extra.get("decoder_errors", 0) + 1
                 self.last_decoder_error = repr(exc)
                 continue
@@ -203,12 +213,23 @@ class TactileReader:
             request.done.set()
 
     def _account(self, sample: RawSample) -> None:
-        rejected = self.counters.corrupt - self._corrupt_seen  # frames the driver refused since the last sample
-        self._corrupt_seen = self.counters.corrupt
+        # Frames the driver refused since the last sample are a credit against the next gaps. A driver
+        # may decode several frames per read and refuse one among them before handing any over, so the
+        # refusal can be counted before the samples that precede it in the stream: the credit waits for
+        # its gap (up to REJECT_CREDIT_SAMPLES samples) instead of being spent on a sample without one.
+        refused = self.counters.rejected - self._rejected_seen
+        self._rejected_seen = self.counters.rejected
+        if refused:
+            self._credit, self._credit_left = self._credit + refused, REJECT_CREDIT_SAMPLES
         if self._last_seq is not None:
             jump = sample.seq - self._last_seq
             if 1 < jump < SEQ_JUMP_MAX:
-                self.counters.dropped += max(0, jump - 1 - rejected)
+                explained = min(jump - 1, self._credit)
+                self._credit -= explained
+                self.counters.dropped += jump - 1 - explained
+        self._credit_left -= 1
+        if self._credit_left <= 0:
+            self._credit = 0  # refusals no gap claimed (e.g. a false start marker inside a frame's floats)
         if self._last_t_ns is not None and sample.t_ns - self._last_t_ns > LATE_PERIODS * 1e9 / self.rate_hz:
             self.counters.late += 1
         self._last_seq, self._last_t_ns = sample.seq, sample.t_ns
