@@ -408,6 +408,9 @@ class SimulationConfig(Section):
 
     seed: int = 0
     target_category: Literal["any", "bottle", "cup", "mug", "wine_glass", "spray_bottle", "detergent_bottle"] = "any"
+    # The target's material; "any" draws it with material_weights like every other object's. A set
+    # material replaces the drawn one after the draw, so the rest of the scene stays the seed's.
+    target_material: Literal["any", "opaque", "transparent", "specular"] = "any"
     clutter_count: Annotated[int, Field(ge=0, le=40)] = 8
     resting_on_target: Annotated[int, Field(ge=0, le=2)] = 1
     leaning_on_target: Annotated[int, Field(ge=0, le=3)] = 1

@@ -28,6 +28,8 @@ class SupervisorConfig(Section):
     confirm_timeout_s: PositiveFloat | None = None  # None: wait for the operator as long as it takes
     # Back to explore when the estimate comes back ambiguous, at most this many times.
     ambiguity_rounds: Annotated[int, Field(ge=0, le=10)] = 2
+    # Touches per such round, the candidates whose predicted contacts differ most across the hypotheses.
+    ambiguity_touches: Annotated[int, Field(ge=1, le=20)] = 3
     # Simulated cell only: robot time runs this many times faster than wall time.
     sim_time_scale: Annotated[float, Field(gt=0, le=50)] = 1.0
     runs_dir: str = "runs"

@@ -56,8 +56,13 @@ class CycleOutcome:
 
 
 def policies(config: CellConfig) -> dict[str, PhasePolicy]:
-    return {name: PhasePolicy(timeout_s=lim.timeout_s, retries=lim.retries)
-            for name, lim in config.supervisor.phases.items()}
+    """Each phase's limits; an ambiguity round's phases (``explore.r1`` ...) take their stage's."""
+    from controller.phases.rounds import round_names, stage_of
+
+    names = list(config.supervisor.phases) + round_names(config.supervisor.ambiguity_rounds)
+    limits = config.supervisor.phases
+    return {name: PhasePolicy(timeout_s=limits[stage_of(name)].timeout_s, retries=limits[stage_of(name)].retries)
+            for name in names if stage_of(name) in limits}
 
 
 def open_record(config: CellConfig, job: Job, runs_dir: Path, resume: Path | None) -> tuple[RunRecord, CellConfig, Job]:

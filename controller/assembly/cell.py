@@ -104,6 +104,9 @@ class AssembledCell:
     def safe_home(self) -> None:
         home_arms((self.ur5, self.panda), self.homes)
 
+    def sim_time_s(self) -> float | None:
+        return None  # real devices: robot time is wall time
+
     def close(self) -> None:
         with self._lock:
             if self._closed:

@@ -3,17 +3,19 @@ target's category by the shipped network (``perception.reconstruction``). Wiring
 
 Writes ``canonical.npy`` (the dense model in the network's normalised canonical frame),
 ``model_world.npy`` (the same in the world frame, m) and ``canonical.json`` (the transform and
-scale that map one to the other).
+scale that map one to the other). In an ambiguity round (``reconstruct.rN``) it completes that
+round's cloud, which holds the earlier one plus the separating touches.
 """
 
+from controller.phases.rounds import round_name, skipped
 from core.errors import PerceptionError
 
 
 class ReconstructPhase:
-    name = "reconstruct"
-
-    def __init__(self, category: str | None):
-        self.category = category
+    def __init__(self, category: str | None, round_: int = 0):
+        self.category, self.round = category, round_
+        self.name = round_name("reconstruct", round_)
+        self.cloud_from = round_name("explore", round_)
 
     def enter(self, ctx) -> None:
         if not self.category:
@@ -23,7 +25,9 @@ class ReconstructPhase:
     def run(self, ctx) -> dict:
         from perception.reconstruction import reconstruct
 
-        points = ctx.record.read_array("explore", "cloud.npy")
+        if skipped(ctx.results.get(self.cloud_from)):
+            return {"skipped": True, "reason": f"{self.cloud_from} was skipped"}
+        points = ctx.record.read_array(self.cloud_from, "cloud.npy")
         ctx.checkpoint()
         rec = reconstruct(points, self.category)
         ctx.record.write_array(self.name, "canonical.npy", rec.points)

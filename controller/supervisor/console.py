@@ -80,7 +80,8 @@ class ConsoleProgress:
             return f"phase {n}/{len(self.phases)} {e['phase']} (attempt {e['attempt']})"
         if kind == "phase_exit":
             err = f": {e['error']}" if e.get("error") else ""
-            return f"phase {e['phase']} {e['outcome']} after {e['wall_s']:.1f} s, actions {e['actions']}{err}"
+            sim = f" (robot time {e['sim_s']:.1f} s)" if e.get("sim_s") is not None else ""
+            return f"phase {e['phase']} {e['outcome']} after {e['wall_s']:.1f} s{sim}, actions {e['actions']}{err}"
         if kind == "action":
             return f"{e['phase']}: {e['action']} #{self.actions.get(e['phase'], 0)}"
         if kind == "confirm_request":

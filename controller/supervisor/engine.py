@@ -236,7 +236,7 @@ class Supervisor:
         for attempt in range(1, policy.retries + 2):
             ctx = PhaseContext(phase.name, self.devices, self.record, dict(self.results), self._interrupt,
                                self.gate, self._emit, attempt=attempt)
-            t0 = time.monotonic()
+            t0, sim0 = time.monotonic(), self._sim_time()
             self._emit("phase_enter", phase=phase.name, attempt=attempt)
             outcome, error = "done", None
             try:
@@ -253,12 +253,12 @@ class Supervisor:
                     phase.exit(ctx)
                 except Exception as exc:  # noqa: BLE001
                     self._emit("error", phase=phase.name, error=f"exit: {type(exc).__name__}: {exc}")
+                wall_s, sim_s = round(time.monotonic() - t0, 3), _elapsed(sim0, self._sim_time())
                 self._emit("phase_exit", phase=phase.name, attempt=attempt, outcome=outcome,
-                           wall_s=round(time.monotonic() - t0, 3), actions=ctx.actions,
+                           wall_s=wall_s, sim_s=sim_s, actions=ctx.actions,
                            **({"error": f"{type(error).__name__}: {error}"} if error else {}))
             if outcome == "done":
-                summary = dict(summary or {}, actions=ctx.actions, attempts=attempt,
-                               wall_s=round(time.monotonic() - t0, 3))
+                summary = dict(summary or {}, actions=ctx.actions, attempts=attempt, wall_s=wall_s, sim_s=sim_s)
                 self.record.mark_done(phase.name, summary)
                 self._emit("phase_done", phase=phase.name)
                 self._queue.put(("phase_done", phase.name, summary, token))
@@ -286,6 +286,11 @@ class Supervisor:
             if bad:
                 self._transition(Internal.FAULT, "; ".join(f"{n} {h.state}: {h.detail}" for n, h in bad.items()))
 
+    def _sim_time(self) -> float | None:
+        """The devices' simulated robot clock (s), or None (the real cell; devices that predate it)."""
+        clock = getattr(self.devices, "sim_time_s", None)  # optional until every CellDevices has it
+        return None if clock is None else clock()
+
     def _emit(self, kind: str, **fields) -> None:
         seq = self.record.event(kind, **fields)
         for listener in self.listeners:
@@ -294,3 +299,8 @@ class Supervisor:
     @property
     def acting(self) -> bool:
         return self.state in ACTING
+
+
+def _elapsed(start: float | None, end: float | None) -> float | None:
+    """Simulated seconds between two clock readings; None when there is no simulated clock."""
+    return None if start is None or end is None else round(end - start, 3)

@@ -52,6 +52,10 @@ class CellDevices(Protocol):
     def close(self) -> None:
         """Disconnect everything and stop owned child processes; idempotent."""
 
+    def sim_time_s(self) -> float | None:
+        """The simulated robots' clock (s since the simulated cell started); None on the real cell,
+        whose robots run in wall time. The run record gives each phase both."""
+
 
 @dataclass
 class PhaseContext:

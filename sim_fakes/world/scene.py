@@ -100,7 +100,10 @@ class SceneBuilder:
                 f"region {self.sim.placement_region.min}..{self.sim.placement_region.max}; enlarge "
                 f"simulation.placement_region"
             )
-        return self.add("target", "target", shape, T)
+        target = self.add("target", "target", shape, T)
+        if self.sim.target_material != "any":  # drawn all the same: the rest of the scene keeps its draws
+            target.material = self.sim.target_material
+        return target
 
     def place_resting(self, target: SimObject, k: int) -> None:
         """A flat object (a lid, a card) lying on the target's top, centred near its axis."""

@@ -36,7 +36,10 @@ def test_a_cycle_in_sim_held_by_a_crash_resumes_and_completes(tmp_path, monkeypa
     entered = [e["phase"] for e in events if e["kind"] == "phase_enter"]
     assert entered.count("explore") == 1 and entered.count("estimate") == 2
     report = json.loads((held.run_dir / "report.json").read_text())
-    assert [r["phase"] for r in report["results"]] == ["declutter", "explore", "reconstruct", "estimate"]
+    phases = [r["phase"] for r in report["results"]]
+    assert phases[:4] == ["declutter", "explore", "reconstruct", "estimate"]
+    assert len(phases) == 4 + 3 * report["ambiguity"]["rounds"]  # an ambiguous estimate adds its rounds
+    assert report["ambiguity"]["rounds"] <= sim_config.supervisor.ambiguity_rounds
     explore = report["results"][1]
     assert explore["views"] + explore["touches"] >= 3 and explore["points"] > 0
     truth = report["ground_truth"]

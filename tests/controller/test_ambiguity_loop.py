@@ -1,0 +1,105 @@
+"""The ambiguity loop: an ambiguous estimate sends the cycle back to explore for touches that
+separate its hypotheses, then reconstruct and estimate again, at most ``ambiguity_rounds`` times;
+the report counts the rounds."""
+
+import json
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from config.loader import load_config, shipped_path
+from controller.cycle import Job, policies, run_cycle
+from controller.phases.cycle import cycle_phases
+from controller.phases.estimate import EstimatePhase
+from controller.phases.reconstruct import ReconstructPhase
+from controller.phases.rounds import ambiguity_rounds, final_estimate, round_names, stage_of
+from controller.phases.separate import SeparatingTouchesPhase
+from controller.supervisor import RunRecord, State
+from core.transforms import make_T
+from perception.registration import Hypothesis
+
+
+def test_round_phases_follow_the_estimate_and_take_their_stage_limits():
+    cfg = load_config(shipped_path("sim"))
+    cfg.supervisor.ambiguity_rounds = 2
+    names = [p.name for p in cycle_phases(cfg, Job(sim=True, seed=0, category="mug"), None)]
+    assert names == ["declutter", "explore", "reconstruct", "estimate", *round_names(2)]
+    assert names[4:7] == ["explore.r1", "reconstruct.r1", "estimate.r1"] and stage_of("estimate.r2") == "estimate"
+    cfg.supervisor.phases["explore"].timeout_s = 123.0
+    assert policies(cfg)["explore.r2"].timeout_s == 123.0
+
+
+def test_the_answer_is_the_last_estimate_that_ran():
+    results = {"estimate": {"ambiguous": True}, "explore.r1": {"touches": 2}, "estimate.r1": {"ambiguous": True},
+               "explore.r2": {"touches": 1}, "estimate.r2": {"ambiguous": False}}
+    assert final_estimate(results) == "estimate.r2" and ambiguity_rounds(results) == 2
+    results["explore.r2"] = {"skipped": True}
+    results["estimate.r2"] = {"skipped": True}
+    assert final_estimate(results) == "estimate.r1" and ambiguity_rounds(results) == 1
+
+
+def test_a_round_after_an_unambiguous_estimate_is_skipped_without_touching_anything(tmp_path):
+    record = RunRecord.create(tmp_path, config_yaml="{}")
+    devices = SimpleNamespace()  # any device access would raise AttributeError
+    ctx = SimpleNamespace(results={"estimate": {"ambiguous": False}}, record=record, devices=devices,
+                          action=lambda *a, **k: pytest.fail("a skipped round took an action"))
+    out = SeparatingTouchesPhase(1).run(ctx)
+    assert out["skipped"] and "not ambiguous" in out["reason"]
+    ctx.results["explore.r1"] = out
+    assert ReconstructPhase("mug", 1).run(ctx)["skipped"]
+    ctx.results["reconstruct.r1"] = {"skipped": True}
+    assert EstimatePhase(0, 1).run(ctx)["skipped"]
+    record.close()
+
+
+def always_ambiguous(monkeypatch):
+    """The real registration, flagged ambiguous with a rival turned half a turn about the vertical:
+    the stand-in for a scene that does not pin the pose down (a symmetric mug without its handle)."""
+    from controller.phases import estimate
+
+    real = estimate.register
+    calls = []
+
+    def register(model, scene, *args, **kwargs):
+        reg = real(model, scene, *args, **kwargs)
+        centre = scene.mean(axis=0)
+        turn = make_T(np.diag([-1.0, -1.0, 1.0]), centre - np.diag([-1.0, -1.0, 1.0]) @ centre)
+        rival = Hypothesis(turn @ reg.T, reg.scale, reg.cost * 1.05, 0.5, 180.0, 0.0)
+        calls.append(len(scene))
+        return replace(reg, ambiguous=True, ambiguity_reason="rival hypothesis (stubbed)",
+                       hypotheses=[reg.hypotheses[0], rival])
+
+    monkeypatch.setattr(estimate, "register", register)
+    return calls
+
+
+def test_an_ambiguous_estimate_explores_again_once_per_round_and_the_report_counts_it(tmp_path, monkeypatch):
+    cfg = load_config(shipped_path("sim"))
+    cfg.simulation.clutter_count = cfg.simulation.resting_on_target = cfg.simulation.leaning_on_target = 0
+    cfg.simulation.target_category, cfg.simulation.target_material = "mug", "opaque"
+    ex = cfg.exploration
+    ex.budget_views, ex.budget_touches, ex.budget_touches_transparent, ex.view_candidates = 1, 1, 2, 8
+    cfg.supervisor.ambiguity_rounds, cfg.supervisor.ambiguity_touches = 1, 2
+    cfg.operating.enabled = False
+    calls = always_ambiguous(monkeypatch)
+    outcome = run_cycle(cfg, Job(sim=True, seed=3, category="mug", stack="direct"), runs_dir=tmp_path,
+                        interactive=False)
+    assert outcome.state is State.COMPLETE, outcome.reason
+    events = [json.loads(line) for line in (outcome.run_dir / "events.jsonl").read_text().splitlines()]
+    entered = [e["phase"] for e in events if e["kind"] == "phase_enter"]
+    assert entered.count("explore.r1") == 1 and "explore.r2" not in entered  # bounded: one round configured
+    touches = [e for e in events if e["kind"] == "action" and e["phase"] == "explore.r1"]
+    assert 1 <= len(touches) <= 2 and all(e["disagreement_m"] > 0 for e in touches)
+    report = json.loads((outcome.run_dir / "report.json").read_text())
+    assert report["ambiguity"] == {"rounds": 1, "max_rounds": 1, "final_estimate": "estimate.r1",
+                                   "final_ambiguous": True, "final_reason": "rival hypothesis (stubbed)"}
+    assert report["ground_truth"]["estimate_phase"] == "estimate.r1"
+    round_cloud = np.load(outcome.run_dir / "phases" / "explore.r1" / "cloud.npy")
+    first_cloud = np.load(outcome.run_dir / "phases" / "explore" / "cloud.npy")
+    assert np.array_equal(round_cloud[:len(first_cloud)], first_cloud)  # the round adds to the cloud
+    assert calls == [len(first_cloud), len(round_cloud)]  # estimated twice, the second time on the round's cloud
+    assert "back to explore 1 time(s)" in (outcome.run_dir / "report.md").read_text()
+    pose = json.loads((outcome.run_dir / "phases" / "estimate" / "pose.json").read_text())
+    assert len(pose["hypotheses"]) == 2 and np.asarray(pose["hypotheses"][1]["T_world_model"]).shape == (4, 4)
