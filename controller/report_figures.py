@@ -17,7 +17,7 @@ import numpy as np
 from controller.phases.rounds import final_estimate, round_name, skipped
 
 PLANES = (("top (x-y)", 0, 1), ("front (x-z)", 0, 2), ("side (y-z)", 1, 2))
-MAX_POINTS = 3000  # per cloud in a panel: enough to see the shape, cheap to draw
+MAX_POINTS = 1500  # per cloud in a panel: enough to see the shape, cheap to draw
 
 
 def write_figures(run_dir: Path, report: dict) -> list[str]:
