@@ -105,13 +105,16 @@ def _median(rows: list[dict], key: str):
 
 
 def summarise(rows: list[dict]) -> dict:
+    """Success over every scene; the medians over the completed cycles (a held one has no estimate,
+    and its time is that of a cycle cut short)."""
+    completed = [r for r in rows if r["state"] == "complete"]
     return {"scenes": len(rows),
             "success_rate": round(sum(r["success"] for r in rows) / len(rows), 3),
-            "add_median_m": _median(rows, "add_m"),
-            "adi_median_m": _median(rows, "adi_m"),
-            "scale_err_median": _median(rows, "scale_error_max"),
-            "cycle_time_median_s": _median(rows, "cycle_time_s"),
-            "sim_time_median_s": _median(rows, "sim_time_s")}
+            "add_median_m": _median(completed, "add_m"),
+            "adi_median_m": _median(completed, "adi_m"),
+            "scale_err_median": _median(completed, "scale_error_max"),
+            "cycle_time_median_s": _median(completed, "cycle_time_s"),
+            "sim_time_median_s": _median(completed, "sim_time_s")}
 
 
 def main(argv=None) -> int:
@@ -133,10 +136,14 @@ def main(argv=None) -> int:
         "protocol": {"seed": args.seed, "stack": args.stack, "config": str(args.config or shipped_path("sim")),
                      "success_rule": "ADD < 0.1 x the target's diameter (truth -> estimate surface distance); "
                                      "held or stopped cycles count as failures",
-                     "cycle_time": "wall time of the whole run_cycle call"},
+                     "cycle_time": "wall time of the whole run_cycle call",
+                     "medians": "ADD, ADI, scale error and times over the completed cycles; success over all"},
         "summary": summary,
         "by_material": {m: summarise(sel) for m in MATERIALS if (sel := [r for r in rows if r["material"] == m])},
         "completed": len(completed),
+        "held_or_stopped": {r["state"]: sum(x["state"] == r["state"] for x in rows) for r in rows
+                            if r["state"] != "complete"},
+        "time_median_all_scenes_s": {"cycle": _median(rows, "cycle_time_s"), "sim": _median(rows, "sim_time_s")},
         "success_adi_rate": round(sum(bool(r.get("success_adi")) for r in rows) / len(rows), 3),
         "ambiguity_rounds_total": sum((r.get("ambiguity") or {}).get("rounds", 0) for r in rows),
         "targets": TARGETS,

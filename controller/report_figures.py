@@ -101,6 +101,7 @@ def _estimate(run_dir: Path, results: dict, estimate: str, truth: dict | None) -
             ax.set_xlim(centre[i] - half, centre[i] + half)
             ax.set_ylim(centre[j] - half, centre[j] + half)
             ax.set_aspect("equal")
+            ax.locator_params(nbins=4)
             ax.tick_params(labelsize=6)
     axes[0, 0].legend(fontsize=6, loc="upper right", markerscale=4)
     if surface is not None:

@@ -25,8 +25,9 @@ class EstimatePhase:
         ctx.checkpoint()
 
     def run(self, ctx) -> dict:
-        if skipped(ctx.results.get(self.model_from)):
-            return {"skipped": True, "reason": f"{self.model_from} was skipped"}
+        model_from = ctx.results.get(self.model_from) or {}
+        if skipped(model_from):
+            return {"skipped": True, "reason": f"{self.model_from} was skipped ({model_from.get('reason', '')})"}
         scene = ctx.record.read_array(self.cloud_from, "cloud.npy")
         model = model_in_metres(ctx.record, self.model_from)
         reg = register(model, scene, "stiqf", estimate_scale=True, seed=self.seed)

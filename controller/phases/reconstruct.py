@@ -8,7 +8,8 @@ round's cloud, which holds the earlier one plus the separating touches.
 """
 
 from controller.phases.rounds import round_name, skipped
-from core.errors import PerceptionError
+from core.errors import CellError, PerceptionError
+from perception.reconstruction.api import MIN_INPUT_POINTS
 
 
 class ReconstructPhase:
@@ -25,9 +26,14 @@ class ReconstructPhase:
     def run(self, ctx) -> dict:
         from perception.reconstruction import reconstruct
 
-        if skipped(ctx.results.get(self.cloud_from)):
+        source = ctx.results.get(self.cloud_from) or {}
+        if skipped(source):
             return {"skipped": True, "reason": f"{self.cloud_from} was skipped"}
+        if self.round and source.get("new_points") == 0:  # the same cloud would give the same model and estimate
+            return {"skipped": True, "reason": f"{self.cloud_from} added no point to the cloud"}
         points = ctx.record.read_array(self.cloud_from, "cloud.npy")
+        if len(points) < MIN_INPUT_POINTS:
+            raise too_few_points(self.cloud_from, len(points), ctx.results.get(self.cloud_from, {}))
         ctx.checkpoint()
         rec = reconstruct(points, self.category)
         ctx.record.write_array(self.name, "canonical.npy", rec.points)
@@ -39,3 +45,15 @@ class ReconstructPhase:
 
     def exit(self, ctx) -> None:
         pass
+
+
+class ExploredTooLittle(CellError):
+    """The explored cloud is too small to reconstruct from. Not retried: a retry would read the
+    same recorded cloud; the operator decides (e.g. uncover the target and rerun explore)."""
+
+
+def too_few_points(phase: str, n: int, summary: dict) -> ExploredTooLittle:
+    what = ", ".join(f"{k} {summary[k]}" for k in ("views", "touches", "stopped", "transparent") if k in summary)
+    return ExploredTooLittle(f"the explored cloud has {n} points, fewer than the {MIN_INPUT_POINTS} the "
+                             f"reconstruction needs ({phase}: {what or 'no summary'}); nothing to reconstruct from. "
+                             f"Check the target's region and material in {phase}'s summary and rerun the cycle")

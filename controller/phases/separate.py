@@ -7,8 +7,9 @@ predict its contact and how far from the observed points it lands
 (``perception.registration.touch_information``, along the line of the pad's centre),
 and executes the ``supervisor.ambiguity_touches`` best ones with the
 explore phase's guarded touch. The round's cloud is the earlier cloud plus the new
-contacts; ``reconstruct.rN`` and ``estimate.rN`` then run on it. When the estimate was not
-ambiguous the phase records ``skipped`` and moves nothing.
+contacts; ``reconstruct.rN`` and ``estimate.rN`` then run on it (and record ``skipped`` when the
+touches added no point: the same cloud gives the same estimate, and the loop ends). When the
+estimate was not ambiguous the phase records ``skipped`` and moves nothing.
 
 Writes ``cloud.npy``, ``normals.npy`` (world frame, m; the earlier points first) and
 ``touches.json`` (each executed touch: its score, whether it met the target, new points).
@@ -37,8 +38,10 @@ class SeparatingTouchesPhase:
         ctx.checkpoint()
 
     def run(self, ctx) -> dict:
-        estimate = ctx.results.get(self.previous["estimate"])
-        if skipped(estimate) or not (estimate or {}).get("ambiguous"):
+        estimate = ctx.results.get(self.previous["estimate"]) or {}
+        if skipped(estimate):  # the round before ended the loop (nothing new, or not ambiguous)
+            return {"skipped": True, "reason": f"{self.previous['estimate']} was skipped: {estimate.get('reason', '')}"}
+        if not estimate.get("ambiguous"):
             return {"skipped": True, "reason": f"{self.previous['estimate']} is not ambiguous"}
         pose = ctx.record.read_json(self.previous["estimate"], "pose.json")
         hypotheses = [Hypothesis(np.asarray(h["T_world_model"]), np.asarray(h["scale"]), h["cost"], h["inlier_ratio"])

@@ -13,7 +13,7 @@ def tiny_config(tmp_path):
     cfg.simulation.clutter_count = cfg.simulation.resting_on_target = cfg.simulation.leaning_on_target = 0
     ex = cfg.exploration
     ex.budget_views, ex.budget_touches, ex.budget_touches_transparent, ex.view_candidates = 1, 1, 2, 8
-    cfg.supervisor.ambiguity_rounds, cfg.supervisor.ambiguity_touches = 1, 1
+    cfg.supervisor.ambiguity_rounds = 0  # one registration only: the loop has its own test
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
     return path
@@ -33,7 +33,7 @@ def test_benchmark_smoke(tmp_path, capsys):
     assert scene["phases"]["explore"]["sim_s"] > 0 and scene["phases"]["explore"]["wall_s"] > 0
     if scene["state"] == "complete":  # scored against the truth, whatever the score
         assert scene["add_m"] > 0 and isinstance(scene["success"], bool)
-        assert scene["ambiguity"]["rounds"] in (0, 1)  # bounded by supervisor.ambiguity_rounds
+        assert scene["ambiguity"]["rounds"] == 0  # bounded by supervisor.ambiguity_rounds
     else:
         assert scene["reason"]
     assert '"summary"' in capsys.readouterr().out

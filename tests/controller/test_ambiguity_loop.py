@@ -3,7 +3,6 @@ separate its hypotheses, then reconstruct and estimate again, at most ``ambiguit
 the report counts the rounds."""
 
 import json
-from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -55,21 +54,23 @@ def test_a_round_after_an_unambiguous_estimate_is_skipped_without_touching_anyth
 
 
 def always_ambiguous(monkeypatch):
-    """The real registration, flagged ambiguous with a rival turned half a turn about the vertical:
-    the stand-in for a scene that does not pin the pose down (a symmetric mug without its handle)."""
+    """A registration that always comes back ambiguous: the model placed on the scene's centroid and a
+    rival turned half a turn about the vertical (the stand-in for a scene that does not pin the pose
+    down, such as a mug seen without its handle). Cheap: the loop's wiring is under test, not S-TIQF."""
     from controller.phases import estimate
+    from perception.registration import Registration
 
-    real = estimate.register
     calls = []
 
     def register(model, scene, *args, **kwargs):
-        reg = real(model, scene, *args, **kwargs)
         centre = scene.mean(axis=0)
-        turn = make_T(np.diag([-1.0, -1.0, 1.0]), centre - np.diag([-1.0, -1.0, 1.0]) @ centre)
-        rival = Hypothesis(turn @ reg.T, reg.scale, reg.cost * 1.05, 0.5, 180.0, 0.0)
+        best = make_T(np.eye(3), centre - model.mean(axis=0))
+        half_turn = np.diag([-1.0, -1.0, 1.0])
+        rival = make_T(half_turn, centre - half_turn @ model.mean(axis=0))
+        hypotheses = [Hypothesis(best, np.ones(3), 0.004, 0.6), Hypothesis(rival, np.ones(3), 0.0042, 0.55, 180.0, 0.0)]
         calls.append(len(scene))
-        return replace(reg, ambiguous=True, ambiguity_reason="rival hypothesis (stubbed)",
-                       hypotheses=[reg.hypotheses[0], rival])
+        return Registration(best, np.ones(3), 0.004, 1, True, 0.0, "stub", {}, hypotheses, None, True,
+                            "rival hypothesis (stubbed)")
 
     monkeypatch.setattr(estimate, "register", register)
     return calls
@@ -93,13 +94,47 @@ def test_an_ambiguous_estimate_explores_again_once_per_round_and_the_report_coun
     touches = [e for e in events if e["kind"] == "action" and e["phase"] == "explore.r1"]
     assert 1 <= len(touches) <= 2 and all(e["disagreement_m"] > 0 for e in touches)
     report = json.loads((outcome.run_dir / "report.json").read_text())
-    assert report["ambiguity"] == {"rounds": 1, "max_rounds": 1, "final_estimate": "estimate.r1",
-                                   "final_ambiguous": True, "final_reason": "rival hypothesis (stubbed)"}
-    assert report["ground_truth"]["estimate_phase"] == "estimate.r1"
     round_cloud = np.load(outcome.run_dir / "phases" / "explore.r1" / "cloud.npy")
     first_cloud = np.load(outcome.run_dir / "phases" / "explore" / "cloud.npy")
     assert np.array_equal(round_cloud[:len(first_cloud)], first_cloud)  # the round adds to the cloud
-    assert calls == [len(first_cloud), len(round_cloud)]  # estimated twice, the second time on the round's cloud
+    added = report["results"][[r["phase"] for r in report["results"]].index("explore.r1")]["new_points"]
+    assert added == len(round_cloud) - len(first_cloud)
+    final = "estimate.r1" if added else "estimate"  # a round that added nothing is not registered again
+    assert calls == [len(first_cloud), len(round_cloud)] if added else calls == [len(first_cloud)]
+    assert report["ambiguity"] == {"rounds": 1, "max_rounds": 1, "final_estimate": final,
+                                   "final_ambiguous": True, "final_reason": "rival hypothesis (stubbed)"}
+    assert report["ground_truth"]["estimate_phase"] == final
+    assert report["figures"] == ["exploration.png", "estimate.png"]
     assert "back to explore 1 time(s)" in (outcome.run_dir / "report.md").read_text()
     pose = json.loads((outcome.run_dir / "phases" / "estimate" / "pose.json").read_text())
     assert len(pose["hypotheses"]) == 2 and np.asarray(pose["hypotheses"][1]["T_world_model"]).shape == (4, 4)
+
+
+def test_an_empty_explored_cloud_holds_at_once_with_the_explore_summary_and_is_not_retried(tmp_path):
+    from controller.phases.reconstruct import ExploredTooLittle
+    from controller.supervisor import PhasePolicy
+
+    record = RunRecord.create(tmp_path, config_yaml="{}")
+    record.write_array("explore", "cloud.npy", np.zeros((0, 3)))
+    ctx = SimpleNamespace(results={"explore": {"views": 0, "touches": 0, "stopped": "low_gain", "transparent": True}},
+                          record=record)
+    with pytest.raises(ExploredTooLittle, match="0 points.*touches 0, stopped low_gain, transparent True"):
+        ReconstructPhase("mug").run(ctx)
+    assert not isinstance(ExploredTooLittle("x"), PhasePolicy().retry_on)  # a retry would read the same cloud
+    record.close()
+
+
+def test_a_round_whose_touches_added_nothing_ends_the_loop_without_registering_again(tmp_path):
+    record = RunRecord.create(tmp_path, config_yaml="{}")
+    ctx = SimpleNamespace(results={"estimate": {"ambiguous": True}, "explore.r1": {"touches": 3, "new_points": 0}},
+                          record=record, devices=SimpleNamespace(),
+                          action=lambda *a, **k: pytest.fail("an ended loop took an action"))
+    ctx.results["reconstruct.r1"] = ReconstructPhase("mug", 1).run(ctx)
+    assert ctx.results["reconstruct.r1"] == {"skipped": True, "reason": "explore.r1 added no point to the cloud"}
+    ctx.results["estimate.r1"] = EstimatePhase(0, 1).run(ctx)
+    assert ctx.results["estimate.r1"]["skipped"] and "added no point" in ctx.results["estimate.r1"]["reason"]
+    out = SeparatingTouchesPhase(2).run(ctx)
+    assert out["skipped"] and "added no point" in out["reason"]
+    ctx.results["explore.r2"] = out
+    assert final_estimate(ctx.results) == "estimate" and ambiguity_rounds(ctx.results) == 1
+    record.close()
