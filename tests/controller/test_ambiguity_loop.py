@@ -99,6 +99,8 @@ def test_an_ambiguous_estimate_explores_again_once_per_round_and_the_report_coun
     assert np.array_equal(round_cloud[:len(first_cloud)], first_cloud)  # the round adds to the cloud
     added = report["results"][[r["phase"] for r in report["results"]].index("explore.r1")]["new_points"]
     assert added == len(round_cloud) - len(first_cloud)
+    # On this scene the round's touches have met nothing so far (touches push the target: README, pipeline
+    # benchmark); the round's registration on a grown cloud has its own test below.
     final = "estimate.r1" if added else "estimate"  # a round that added nothing is not registered again
     assert calls == [len(first_cloud), len(round_cloud)] if added else calls == [len(first_cloud)]
     assert report["ambiguity"] == {"rounds": 1, "max_rounds": 1, "final_estimate": final,
@@ -137,4 +139,22 @@ def test_a_round_whose_touches_added_nothing_ends_the_loop_without_registering_a
     assert out["skipped"] and "added no point" in out["reason"]
     ctx.results["explore.r2"] = out
     assert final_estimate(ctx.results) == "estimate" and ambiguity_rounds(ctx.results) == 1
+    record.close()
+
+
+def test_a_round_estimate_registers_the_round_reconstruction_onto_the_round_cloud(tmp_path, monkeypatch):
+    record = RunRecord.create(tmp_path, config_yaml="{}")
+    rng = np.random.default_rng(0)
+    record.write_array("explore.r1", "cloud.npy", rng.normal(0, 0.03, (50, 3)))
+    record.write_array("reconstruct.r1", "canonical.npy", rng.normal(0, 1.0, (300, 3)))
+    record.write_json("reconstruct.r1", "canonical.json", {"scale_m": 0.02})
+    calls = always_ambiguous(monkeypatch)
+    ctx = SimpleNamespace(results={"reconstruct.r1": {"points_out": 300}}, record=record,
+                          checkpoint=lambda: None)
+    out = EstimatePhase(0, 1).run(ctx)
+    assert calls == [50] and out["ambiguous"] and out["scene_points"] == 50
+    pose = record.read_json("estimate.r1", "pose.json")
+    posed = record.read_array("estimate.r1", "model_world.npy")
+    assert len(pose["hypotheses"]) == 2 and posed.shape == (300, 3)
+    assert np.allclose(posed.mean(axis=0), record.read_array("explore.r1", "cloud.npy").mean(axis=0))
     record.close()

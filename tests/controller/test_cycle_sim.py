@@ -17,6 +17,7 @@ def test_a_cycle_in_sim_held_by_a_crash_resumes_and_completes(tmp_path, monkeypa
     from controller.phases import estimate
 
     sim_config = load_config(Path(__file__).resolve().parents[2] / "config" / "sim_light.yaml")
+    sim_config.supervisor.ambiguity_rounds = 0  # resume is under test here; the loop has test_ambiguity_loop.py
 
     def crash(self, ctx):
         raise RuntimeError("simulated crash in estimate")
@@ -36,10 +37,7 @@ def test_a_cycle_in_sim_held_by_a_crash_resumes_and_completes(tmp_path, monkeypa
     entered = [e["phase"] for e in events if e["kind"] == "phase_enter"]
     assert entered.count("explore") == 1 and entered.count("estimate") == 2
     report = json.loads((held.run_dir / "report.json").read_text())
-    phases = [r["phase"] for r in report["results"]]
-    assert phases[:4] == ["declutter", "explore", "reconstruct", "estimate"]
-    assert len(phases) == 4 + 3 * report["ambiguity"]["rounds"]  # an ambiguous estimate adds its rounds
-    assert report["ambiguity"]["rounds"] <= sim_config.supervisor.ambiguity_rounds
+    assert [r["phase"] for r in report["results"]] == ["declutter", "explore", "reconstruct", "estimate"]
     explore = report["results"][1]
     assert explore["views"] + explore["touches"] >= 3 and explore["points"] > 0
     truth = report["ground_truth"]
