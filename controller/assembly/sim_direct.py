@@ -42,11 +42,6 @@ class DirectSimCell(SimulatedWorld):
     def safe_home(self) -> None:
         home_arms((self.ur5, self.panda), self.homes)
 
-    def sim_time_s(self) -> float:
-        """The simulated cell's clock (s): the arms and the gripper advance it by each motion's
-        duration (the servo loop by its period), so it is the robot time the cycle would take on a real cell."""
-        return self.sim.clock.now_ns() / 1e9
-
     def close(self) -> None:
         if self._open:
             self._open = False

@@ -288,7 +288,7 @@ class Supervisor:
 
     def _sim_time(self) -> float | None:
         """The devices' simulated robot clock (s), or None (the real cell; devices that predate it)."""
-        clock = getattr(self.devices, "sim_time_s", None)  # optional until every CellDevices has it
+        clock = getattr(self.devices, "sim_time_s", None)  # the cells have it; test doubles need not
         return None if clock is None else clock()
 
     def _emit(self, kind: str, **fields) -> None:

@@ -21,6 +21,7 @@ def test_a_cycle_through_the_real_client_stacks_completes_and_reports(tmp_path):
     config.exploration.budget_views, config.exploration.budget_touches = 2, 2
     config.exploration.budget_touches_transparent = 4
     config.operating.enabled = False
+    config.supervisor.ambiguity_rounds = 0  # the stack is under test; the loop has test_ambiguity_loop.py
     job = Job(sim=True, seed=SEED, category=_scene_category(config, SEED), stack="protocol")
     outcome = run_cycle(config, job, runs_dir=tmp_path, interactive=False)
     assert outcome.state is State.COMPLETE, outcome.reason
