@@ -2,7 +2,6 @@
 ``sim_time_s``), the report sums them per cycle, and the report's figures come from the run's files."""
 
 import json
-import time
 
 import numpy as np
 
@@ -77,10 +76,9 @@ def test_report_figures_from_the_run_files_are_cheap(tmp_path):
     np.save(tmp_path / "truth_surface.npy", surface)
     report = {"results": [{"phase": "explore"}, {"phase": "estimate", "ambiguous": False}],
               "ground_truth": {"adi_m": 0.004, "add_m": 0.003}}
-    write_figures(tmp_path, report)  # the first call imports matplotlib (~1 s, once per process)
-    t0 = time.perf_counter()
+    # Their cost (0.4-1.7 s warm at load 1-8 on the 2-core VM, plus ~1 s to import matplotlib once) is
+    # not asserted here: on the shared machine a timing test fails on other jobs' load, not on this code.
     figures = write_figures(tmp_path, report)
-    assert time.perf_counter() - t0 < 3.0  # 0.4-1.7 s measured on the shared 2-core machine; a guard, not the figure
     assert figures == ["exploration.png", "estimate.png"]
     assert all((tmp_path / f).stat().st_size > 5000 for f in figures)
     md = markdown({"cell": "c", "job": {"sim": True, "seed": 0}, "results": [], "figures": figures,
