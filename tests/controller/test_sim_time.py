@@ -62,7 +62,7 @@ def test_the_real_cell_has_no_simulated_time(tmp_path):
     record.close()
 
 
-def test_report_figures_from_the_run_files_are_cheap(tmp_path):
+def test_report_figures_come_from_the_run_files_and_are_linked(tmp_path):
     rng = np.random.default_rng(0)
     explore, estimate = tmp_path / "phases" / "explore", tmp_path / "phases" / "estimate"
     explore.mkdir(parents=True)
