@@ -17,6 +17,7 @@ def test_a_cycle_in_sim_held_by_a_crash_resumes_and_completes(tmp_path, monkeypa
     from controller.phases import estimate
 
     sim_config = load_config(Path(__file__).resolve().parents[2] / "config" / "sim_light.yaml")
+    sim_config.supervisor.ambiguity_rounds = 0  # resume is under test here; the loop has test_ambiguity_loop.py
 
     def crash(self, ctx):
         raise RuntimeError("simulated crash in estimate")
