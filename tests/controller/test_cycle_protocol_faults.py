@@ -86,6 +86,7 @@ def test_every_fault_holds_within_a_second_and_the_resumed_cycle_completes(tmp_p
     config.exploration.budget_touches_transparent = 3
     config.operating.enabled = False
     config.supervisor.on_hold = "wait"
+    config.supervisor.ambiguity_rounds = 0  # the faults are under test; the loop has test_ambiguity_loop.py
     script = FaultScript()
     job = Job(sim=True, seed=SEED, category=_scene_category(config, SEED), stack="protocol")
     outcome = run_cycle(config, job, runs_dir=tmp_path, interactive=False, on_supervisor=script.attach)

@@ -40,6 +40,7 @@ def test_sigterm_stops_the_cell_closes_the_run_and_resume_completes(tmp_path):
     data["simulation"]["clutter_count"] = 1
     data["exploration"] = {"budget_views": 1, "budget_touches": 1, "budget_touches_transparent": 2}
     data["operating"]["enabled"] = False
+    data.setdefault("supervisor", {})["ambiguity_rounds"] = 0  # the signal is under test
     config = tmp_path / "sim.yaml"
     config.write_text(yaml.safe_dump(data))
     runs = tmp_path / "runs"
