@@ -38,7 +38,7 @@ def _alive(pid: int) -> bool:
 def test_sigterm_stops_the_cell_closes_the_run_and_resume_completes(tmp_path):
     data = read_yaml(ROOT / "config" / "sim_light.yaml")
     data["simulation"]["clutter_count"] = 1
-    data["exploration"] = {"budget_views": 1, "budget_touches": 1, "budget_touches_transparent": 2}
+    data["exploration"] = {"budget_views": 1, "budget_touches": 2, "budget_touches_transparent": 4}
     data["operating"]["enabled"] = False
     data.setdefault("supervisor", {})["ambiguity_rounds"] = 0  # the signal is under test
     config = tmp_path / "sim.yaml"
