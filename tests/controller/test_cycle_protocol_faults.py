@@ -7,12 +7,10 @@ import json
 import signal
 import threading
 import time
-from pathlib import Path
 
-from controller.cycle import Job, run_cycle
+from controller.cycle import run_cycle
 from controller.supervisor import Command, State
-
-SEED = 1
+from tests.controller.protocol_support import short_protocol_cycle
 HOLD_WITHIN_S = 1.0
 
 
@@ -46,8 +44,9 @@ class FaultScript:
 
     def _inject(self, inject, expect):
         time.sleep(0.5)  # into the phase's first device calls; pacing, not a synchronisation
+        t_fault = time.monotonic()
         inject()
-        self.injected.append((expect, time.monotonic()))
+        self.injected.append((expect, t_fault))
 
     def _resume(self):
         if self.cell.sim.camera.unplugged:
@@ -77,18 +76,9 @@ class FaultScript:
 
 
 def test_every_fault_holds_within_a_second_and_the_resumed_cycle_completes(tmp_path):
-    from config.loader import load_config
-    from controller.commands.run import _scene_category
-
-    config = load_config(Path(__file__).resolve().parents[2] / "config" / "sim_light.yaml")
-    config.simulation.clutter_count = 1
-    config.exploration.budget_views, config.exploration.budget_touches = 2, 2
-    config.exploration.budget_touches_transparent = 3
-    config.operating.enabled = False
-    config.supervisor.on_hold = "wait"
-    config.supervisor.ambiguity_rounds = 0  # the faults are under test; the loop has test_ambiguity_loop.py
+    config, job = short_protocol_cycle(clutter=1)
+    config.supervisor.on_hold = "wait"  # the script below resumes, as an operator would
     script = FaultScript()
-    job = Job(sim=True, seed=SEED, category=_scene_category(config, SEED), stack="protocol")
     outcome = run_cycle(config, job, runs_dir=tmp_path, interactive=False, on_supervisor=script.attach)
     assert not script.errors, script.errors
     assert outcome.state is State.COMPLETE, outcome.reason

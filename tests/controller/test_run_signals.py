@@ -13,6 +13,7 @@ from pathlib import Path
 import yaml
 
 from config.loader import read_yaml
+from tests.process_support import pid_alive
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -25,14 +26,6 @@ def _events(run: Path) -> list[dict]:
 def _children(pid: int) -> list[int]:
     out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
     return [int(p) for p in out.split()]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split()[2] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def test_sigterm_stops_the_cell_closes_the_run_and_resume_completes(tmp_path):
@@ -67,7 +60,7 @@ def test_sigterm_stops_the_cell_closes_the_run_and_resume_completes(tmp_path):
     events = _events(run)
     assert events[-1]["kind"] == "closed"
     assert any(e["kind"] == "command" and e.get("source") == "SIGTERM" for e in events)
-    assert not [c for c in children if _alive(c)], "a child process outlived the supervisor"
+    assert not [c for c in children if pid_alive(c)], "a child process outlived the supervisor"
     assert (run / "phases" / "declutter" / "done.json").exists()
 
     resumed = subprocess.run([sys.executable, "-m", "controller.cli", "run", "--resume", str(run)], cwd=ROOT,

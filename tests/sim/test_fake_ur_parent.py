@@ -11,6 +11,7 @@ import threading
 import time
 
 from sim_fakes.ur5 import FakeURProcess
+from tests.process_support import pid_alive
 
 HOST = "127.0.0.62"
 WATCH_S = 1.0  # longer than the fake's parent check (0.2 s) and its SIGTERM handling
@@ -44,16 +45,8 @@ def test_the_fake_controller_exits_when_its_parent_process_dies():
         proc.kill()
         proc.wait(5)
         deadline = time.monotonic() + 5.0
-        while _alive(child):
+        while pid_alive(child):
             assert time.monotonic() < deadline, "the fake controller outlived its parent by 5 s"
             time.sleep(0.05)  # pacing the poll
     finally:
         proc.kill()
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split()[2] != "Z"
-    except FileNotFoundError:
-        return False
