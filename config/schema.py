@@ -458,6 +458,11 @@ class ExplorationConfig(Section):
     budget_views_transparent: Annotated[int, Field(ge=0)] = 0
     budget_touches_transparent: Annotated[int, Field(ge=0)] = 20
     score_rays_per_view: Annotated[int, Field(ge=16)] = 900  # virtual beams per view when scoring
+    # Gains count each cell's entropy times its weight of belonging to the target's region
+    # (perception/target_region.py): 1 in the target segment's box, a Gaussian fall-off of this
+    # sigma outside it, 0 on the other objects and the table. False: every cell of the box counts.
+    target_weighting: bool = True
+    target_falloff_m: PositiveFloat = 0.01
 class TargetSelectorConfig(Section):
     """How the declutter phase finds the target in the top view's colour image.
 

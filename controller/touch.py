@@ -30,6 +30,10 @@ class TouchResult:
     T_base_tool_at_contact: np.ndarray | None
     frames: dict = field(default_factory=dict)  # sensor name -> TactileFrame at the deepest point
     steps: int = 0
+    # The frames and flange pose (base frame) at the touch's highest normalised reading: a light
+    # object that slides or tips away carries less force at the deepest point than at first contact.
+    peak_frames: dict = field(default_factory=dict)
+    T_base_tool_at_peak: np.ndarray | None = None
 
 
 class TactilePredicate:
@@ -41,6 +45,7 @@ class TactilePredicate:
         self.start, self.direction, self.max_age_ns = T_start[:3, 3], direction, int(max_sample_age_s * 1e9)
         self.frames: dict = {}
         self.contact_at: float | None = None
+        self.peak, self.peak_frames, self.peak_q = -np.inf, {}, None
 
     def __call__(self, state) -> bool:
         frames = {}
@@ -52,6 +57,9 @@ class TactilePredicate:
                                     f"{age_ns / 1e6:.1f} ms old, limit {self.max_age_ns / 1e6:.1f} ms); arm stopped")
             frames[s.name] = f
         self.frames = frames
+        highest = max((float(f.normalised.max()) for f in frames.values()), default=-np.inf)
+        if highest > self.peak:
+            self.peak, self.peak_frames, self.peak_q = highest, frames, np.array(state.q, float)
         travel = float(np.dot(self.arm.model.fk(state.q)[:3, 3] - self.start, self.direction))
         if self.contact_at is None and any(float(f.normalised.max()) >= self.tau_f for f in frames.values()):
             self.contact_at = travel
@@ -79,9 +87,11 @@ def guarded_touch(arm: SafeArm, sensors: list[TactileSensor], T_base_tool_start:
                                  max_sample_age_s=max_sample_age_s)
     result = arm.guarded_move(direction, predicate, speed_m_s=speed_m_s, max_travel_m=max_travel_m,
                               max_force_n=max_force_n, contact_force=predicate.force_n, pace=pace)
+    T_peak = None if predicate.peak_q is None else arm.model.fk(predicate.peak_q)
     if predicate.contact_at is None:
-        return TouchResult(False, result.travel_m, None, predicate.frames, result.cycles)
-    return TouchResult(True, result.travel_m, arm.tool_pose().T_base_tool, predicate.frames, result.cycles)
+        return TouchResult(False, result.travel_m, None, predicate.frames, result.cycles, predicate.peak_frames, T_peak)
+    return TouchResult(True, result.travel_m, arm.tool_pose().T_base_tool, predicate.frames, result.cycles,
+                       predicate.peak_frames, T_peak)
 
 
 def stale_after_s(sensor_configs) -> float:

@@ -7,7 +7,9 @@ expected contribution is ``P(visible_i) * H_i`` with ``P(visible_i) = prod_{j<i}
 view's beams are the camera's pixels thinned to about one per voxel footprint at
 the target (each weighted by the footprints it stands for); a touch's beams are
 the pad's area swept along its approach, which the pad follows until it meets
-something. Gains are in bits. All candidates are scored in one vectorised pass.
+something. Gains are in bits, each cell's entropy weighted by how likely it belongs to
+the target's region (``perception.target_region``) when weights are given. All
+candidates are scored in one vectorised pass.
 """
 
 from dataclasses import dataclass
@@ -92,12 +94,18 @@ class GainScorer:
             cells = grid.beam_cells(o, d, enter, np.minimum(leave, ln), grid.voxel)
             self.chunks.append(np.where(cells < 0, grid.size, cells).astype(np.int32))  # -1 -> the sentinel
 
-    def gains(self) -> np.ndarray:
-        """Expected information gain (bits) of every bundle against the grid as it is now."""
+    def gains(self, weights: np.ndarray | None = None) -> np.ndarray:
+        """Expected information gain (bits) of every bundle against the grid as it is now.
+
+        ``weights`` (one per cell, in [0, 1]; e.g. ``TargetRegion.flat()``) scale each cell's
+        entropy: what a cell outside the target's region would teach counts that much less.
+        Occlusion is the grid's own: a weight never lets a beam see through a cell.
+        """
         p_flat = self.grid.probability().reshape(-1)
         # The sentinel cell (past the end, outside, repeated): p = 0 and H = 0, it neither blocks nor counts.
         p = np.append(p_flat, 0.0).astype(np.float32)
-        H = np.append(binary_entropy(p_flat), 0.0).astype(np.float32)
+        H_flat = binary_entropy(p_flat) if weights is None else binary_entropy(p_flat) * np.asarray(weights).reshape(-1)
+        H = np.append(H_flat, 0.0).astype(np.float32)
         per_beam = []
         for cells in self.chunks:
             if cells.shape[1] == 0:
@@ -110,9 +118,9 @@ class GainScorer:
         return np.bincount(self.owner, weights=beams * self.weights, minlength=self.n)
 
 
-def expected_gains(grid: OccupancyGrid, bundles: list[BeamBundle]) -> np.ndarray:
+def expected_gains(grid: OccupancyGrid, bundles: list[BeamBundle], weights: np.ndarray | None = None) -> np.ndarray:
     """Expected information gain (bits) of every bundle against the grid as it is now (one-off scoring)."""
-    return GainScorer(grid, bundles).gains()
+    return GainScorer(grid, bundles).gains(weights)
 
 
 def _empty_bundle() -> BeamBundle:

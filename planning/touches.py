@@ -9,7 +9,8 @@ gripper can descend to it from above, and ends at the axis (side) or just above
 the table (top). A candidate is kept when both fingers stay ``clearance_m`` clear
 of every other object's points and of the table along the whole path (the descent
 and the line), and the UR5 reaches the pose above the start, the start and the
-end of the line. World frame, metres; the gripper frame as ``config.hand_geometry``.
+end of the line. The pose above is over the region's top (``clear_rise``), so the
+arm's joint-space move there passes over the objects, not through them. World frame, metres; the gripper frame as ``config.hand_geometry``.
 """
 
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ class PadSpec:
     centre: np.ndarray  # (3,) m
     normal: np.ndarray  # (3,) unit, out of the pad
     samples: np.ndarray  # (P,3) over the pad's area, about one per voxel
+    bare: np.ndarray  # (Q,3) over the rest of the same finger face: it meets things but feels nothing
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,7 @@ class TouchCandidate:
     max_travel_m: float
     T_world_gripper_start: np.ndarray
     pad_points: np.ndarray  # (P,3) pad samples at the start (world)
+    bare_points: np.ndarray  # (Q,3) the face's samples off the pad at the start (world)
     q_above: np.ndarray
     q_start: np.ndarray
 
@@ -67,8 +70,31 @@ def pad_specs(gripper: GripperConfig, sensors: list[TactileSensorConfig], openin
             dense = _densified(pad, sample_pitch_m)
             samples, _ = pad_taxels(dense, gripper.finger)
             specs.append(PadSpec(sensor.name, pad.name, pad.face, apply(T_gf, taxels.mean(axis=0)[None])[0],
-                                 T_gf[:3, :3] @ normals[0], apply(T_gf, samples)))
+                                 T_gf[:3, :3] @ normals[0], apply(T_gf, samples),
+                                 apply(T_gf, bare_face(pad, gripper.finger, sample_pitch_m))))
     return specs
+
+
+def bare_face(pad: PadLayout, finger, pitch_m: float) -> np.ndarray:
+    """(Q,3) samples (finger frame) of the pad's finger face beyond the pad's ends, across its width.
+
+    A side touch's finger hangs 6.5 cm long with a 2.8 cm pad in its middle: on a bottle's
+    shoulder its bare lower end meets the wider body first and pushes it over unfelt. The
+    strips beside the pad are left out: on a convex surface the pad's middle meets it first."""
+    half_w, half_l = finger.width / 2, finger.length / 2
+    if pad.face == "tip":  # rows along the width (x), cols across the thickness (y), at z = length / 2
+        a = np.arange(-half_w, half_w + 1e-9, pitch_m)
+        b = np.arange(-finger.thickness, 1e-9, pitch_m)
+        A, B = np.meshgrid(a, b, indexing="ij")
+        off = np.abs(A - pad.centre_offset_m[0]) > pad.rows * pad.pitch_m / 2
+        return np.column_stack([A[off], B[off], np.full(off.sum(), half_l)])
+    half_pad_w = pad.cols * pad.pitch_m / 2
+    x = pad.centre_offset_m[1] + np.arange(-half_pad_w, half_pad_w + 1e-9, pitch_m)
+    z = np.arange(-half_l, half_l + 1e-9, pitch_m)
+    X, Z = np.meshgrid(x, z, indexing="ij")
+    off = np.abs(Z - pad.centre_offset_m[0]) > pad.rows * pad.pitch_m / 2
+    y = 0.0 if pad.face == "inner" else -finger.thickness
+    return np.column_stack([X[off], np.full(off.sum(), y), Z[off]])
 
 
 def _densified(pad: PadLayout, pitch_m: float) -> PadLayout:
@@ -77,6 +103,17 @@ def _densified(pad: PadLayout, pitch_m: float) -> PadLayout:
     cols = max(1, int(np.ceil(pad.cols * pad.pitch_m / pitch_m)))
     pitch = min(pad.rows * pad.pitch_m / rows, pad.cols * pad.pitch_m / cols)
     return pad.model_copy(update={"rows": rows, "cols": cols, "pitch_m": pitch})
+
+
+def bare_first(grid, touch, *, occupied_p: float = 0.5) -> bool:
+    """True when the finger's bare ends would meet a likely-occupied cell (P >= ``occupied_p``) before
+    its pad meets one (or when the pad meets none): the touch would push the target unfelt, e.g.
+    3 cm above a contact the lower bare end finds that contact while the pad is over a narrowing."""
+    if not len(touch.bare_points):
+        return False
+    bare = grid.distance_to(touch.bare_points, touch.direction, touch.max_travel_m, occupied_p).min()
+    pad = grid.distance_to(touch.pad_points, touch.direction, touch.max_travel_m, occupied_p).min()
+    return bool(np.isfinite(bare) and bare < pad - grid.voxel)
 
 
 def gripper_pose(pad: PadSpec, start: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -133,17 +170,27 @@ def touch_candidates(lo, hi, pads: list[PadSpec], *, gripper: GripperConfig, ope
             if (kind == "top") != (pad.face == "tip"):
                 continue
             T_start = gripper_pose(pad, start, direction)
-            path = _straight(T_start, np.array([0.0, 0.0, 1.0]), rise_m) + _straight(T_start, direction, travel)
+            rise = max(rise_m, clear_rise(hi, start, gripper, clearance_m))
+            path = _straight(T_start, np.array([0.0, 0.0, 1.0]), rise) + _straight(T_start, direction, travel)
             if not fingers.clear(path):
                 continue
-            above = make_T(T_start[:3, :3], T_start[:3, 3] + [0.0, 0.0, rise_m])
+            above = make_T(T_start[:3, :3], T_start[:3, 3] + [0.0, 0.0, rise])
             end = make_T(T_start[:3, :3], T_start[:3, 3] + direction * travel)
             q = _reach(model, [T_base_world @ T @ to_tool0 for T in (above, T_start, end)], q_seed)
             if q is None or model.in_collision(q[1], table) or not _body_clear(envelope, q):
                 continue
             kept.append(TouchCandidate(pad.sensor, pad.pad, kind, start, direction, float(travel), T_start,
-                                       apply(T_start, pad.samples), q[0], q[1]))
+                                       apply(T_start, pad.samples), apply(T_start, pad.bare), q[0], q[1]))
     return kept
+
+
+def clear_rise(hi, start, gripper: GripperConfig, clearance_m: float) -> float:
+    """How far (m) above a line's start the fingers hang clear over the region's top ``hi[2]``.
+
+    The arm reaches the pose above in joint space, which nothing checks against the objects:
+    from beside the target at mid height that swing tipped a 0.5 kg bottle by 6 degrees before
+    the touch began. From over the region's top the gripper only descends vertically (checked)."""
+    return float(hi[2] - start[2] + gripper.finger.length + clearance_m)
 
 
 def _body_clear(envelope, solutions) -> bool:

@@ -16,25 +16,40 @@ from typing import Callable
 
 import numpy as np
 
-from controller.phases.explore_actions import (ExplorationDevices, TouchRefused, execute_touch, execute_view,
-                                               prepare_touching)
+from controller.phases.explore_actions import (KNOWN_FREE_P, ExplorationDevices, TouchRefused, execute_touch,
+                                               execute_view, prepare_touching)
 from perception.active import Budget, Costs, Selector
 from perception.information_gain import GainScorer, sweep_bundle, view_bundle
 from perception.occupancy import OccupancyGrid
+from perception.target_region import TargetRegion
 from perception.visuotactile_cloud import VisuoTactileCloud
-from planning.touches import pad_specs, touch_candidates
+from planning.touches import bare_first, pad_specs, touch_candidates
 from planning.views import view_candidates
 
 
 @dataclass
 class ExplorationTarget:
-    """What the phase knows of the target before it starts (world frame, m)."""
+    """What the phase knows of the target before it starts (world frame, m).
+
+    ``region_lo``/``region_hi``: the grid's box (the target's box and a margin);
+    ``box_lo``/``box_hi``: the target segment's own box, the prior of its surface region
+    (None: the region less ``exploration.region_margin_m``, down to the region's floor).
+    """
 
     region_lo: np.ndarray
     region_hi: np.ndarray
     transparent: bool
     segment: Callable  # RGBDFrame -> (H, W) bool mask of the target
     obstacle_points: np.ndarray  # (N,3) points of every other object, for touch collision checks
+    box_lo: np.ndarray | None = None
+    box_hi: np.ndarray | None = None
+
+    def target_box(self, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.box_lo is not None and self.box_hi is not None:
+            return np.asarray(self.box_lo, float), np.asarray(self.box_hi, float)
+        lo, hi = np.asarray(self.region_lo, float) + margin_m, np.asarray(self.region_hi, float) - margin_m
+        lo[2] = self.region_lo[2]
+        return lo, np.maximum(hi, lo + 1e-3)
 
 
 @dataclass
@@ -55,6 +70,7 @@ class Step:
 class ExplorationResult:
     cloud: VisuoTactileCloud
     grid: OccupancyGrid
+    region: TargetRegion
     steps: list[Step]
     views: list
     touches: list
@@ -80,20 +96,21 @@ def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strat
     cfg, ex = dev.config, dev.config.exploration
     rng = np.random.default_rng(0) if rng is None else rng
     budget = budget_for(cfg, target.transparent) if budget is None else budget
-    grid = OccupancyGrid(target.region_lo, target.region_hi, ex.voxel_m, clamp=ex.log_odds_clamp,
-                         prior=ex.prior_occupancy)
+    grid, region = _grid_and_region(cfg, target)
     t0 = time.perf_counter()
     opening = prepare_touching(dev)
     views, touches = _candidates(dev, target, grid, opening, rng)
     scorer = GainScorer(grid, _bundles(dev, grid, views, touches))
-    result = ExplorationResult(VisuoTactileCloud(), grid, [], views, touches, time.perf_counter() - t0, "budget",
-                               grid.total_entropy())
+    result = ExplorationResult(VisuoTactileCloud(), grid, region, [], views, touches, time.perf_counter() - t0,
+                               "budget", grid.total_entropy())
     selector = Selector(strategy, budget, Costs(ex.view_cost, ex.touch_cost, ex.transparent_view_weight,
                                                 ex.min_net_gain), target.transparent, rng)
     while True:
         t_decide = time.perf_counter()
-        gains = scorer.gains()
-        choice = selector.choose(gains[:len(views)], gains[len(views):])
+        gains = scorer.gains(region.gain_weights(KNOWN_FREE_P) if ex.target_weighting else None)
+        touch_gains = gains[len(views):]
+        touch_gains[[bare_first(grid, t) for t in touches]] = 0.0  # it would push the target, not feel it
+        choice = selector.choose(gains[:len(views)], touch_gains)
         decision_s = time.perf_counter() - t_decide
         result.decision_times_s.append(decision_s)
         if choice is None:
@@ -102,12 +119,12 @@ def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strat
             break
         step = len(result.steps)
         if choice.kind == "view":
-            points = execute_view(dev, views[choice.index], grid, target.segment)
+            points = execute_view(dev, views[choice.index], grid, target.segment, region)
             result.cloud.add(points, "camera", step)
             contacted, new = None, len(points)
         else:
             try:
-                outcome = execute_touch(dev, touches[choice.index], grid, opening)
+                outcome = execute_touch(dev, touches[choice.index], grid, opening, region)
             except TouchRefused:  # SafeArm refused the way there (e.g. the workspace box): try another
                 selector.refund(choice)
                 result.refused_touches += 1
@@ -122,6 +139,20 @@ def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strat
         if on_step is not None:
             on_step(result, choice)
     return result
+
+
+def _grid_and_region(cfg, target: ExplorationTarget) -> tuple[OccupancyGrid, TargetRegion]:
+    """The grid over the target's region, its other objects' points marked occupied (the
+    segmentation saw them: beams through them are blocked), and the target's region weights."""
+    ex = cfg.exploration
+    grid = OccupancyGrid(target.region_lo, target.region_hi, ex.voxel_m, clamp=ex.log_odds_clamp,
+                         prior=ex.prior_occupancy)
+    if len(target.obstacle_points):
+        grid.mark_occupied(target.obstacle_points, ex.log_odds_occupied)
+    box_lo, box_hi = target.target_box(ex.region_margin_m)
+    region = TargetRegion(grid, box_lo, box_hi, falloff_m=ex.target_falloff_m,
+                          obstacle_points=target.obstacle_points)
+    return grid, region
 
 
 def _candidates(dev: ExplorationDevices, target: ExplorationTarget, grid: OccupancyGrid, opening: float, rng):
@@ -154,11 +185,12 @@ def exploration_target(seg, config, selector, *, transparent: bool) -> Explorati
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     box = obs.obb_centre + (corners * obs.obb_half_extents) @ obs.obb_axes.T
     margin = config.exploration.region_margin_m
-    lo, hi = box.min(axis=0) - margin, box.max(axis=0) + margin
+    box_lo, box_hi = box.min(axis=0), box.max(axis=0)
+    lo, hi = box_lo - margin, box_hi + margin
     lo[2] = max(lo[2], 0.0)  # the table top bounds the region from below
     others = [o.points for o in seg.objects if o.has_depth and len(o.points)]
     return ExplorationTarget(lo, hi, bool(transparent), lambda frame: selector.mask(frame.colour),
-                             np.vstack(others) if others else np.zeros((0, 3)))
+                             np.vstack(others) if others else np.zeros((0, 3)), box_lo, box_hi)
 
 
 class ExplorePhase:

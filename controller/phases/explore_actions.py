@@ -50,24 +50,38 @@ def sim_exploration_devices(cell) -> ExplorationDevices:
                               geo.T_world_panda_base, geo.T_flange_camera)
 
 
+BIAS_SAMPLES = 20
+
+
 def prepare_touching(dev: ExplorationDevices) -> float:
     """Stream and zero the taxels, then close the jaws (touches use the fingers' backs); returns the opening (m)."""
     for sensor in dev.tactile:
         sensor.start()
-        sensor.bias(samples=20)
+    zero_taxels(dev)
     dev.gripper.activate()
     dev.gripper.move(0.0, 0.1, 20.0)
     return float(np.clip(dev.gripper.status().width_m, 0.0, dev.config.gripper.stroke_m))
 
 
-def execute_view(dev: ExplorationDevices, view, grid: OccupancyGrid, segment) -> np.ndarray:
-    """Move the camera to ``view``, capture, integrate its beams; returns the target segment's points (world)."""
+def zero_taxels(dev: ExplorationDevices) -> None:
+    """Take the unloaded taxels' baseline again. The rest value drifts (XELA: counts per sqrt(s));
+    after the views' minutes the drift alone crossed tau_f and stopped touches on nothing."""
+    for sensor in dev.tactile:
+        sensor.bias(samples=BIAS_SAMPLES)
+
+
+def execute_view(dev: ExplorationDevices, view, grid: OccupancyGrid, segment, region=None) -> np.ndarray:
+    """Move the camera to ``view``, capture, integrate its beams; returns the target segment's points (world).
+
+    ``region`` (a ``TargetRegion``): returns outside the target's segment mark their cells as
+    clutter, those inside it as the target's."""
     ex, cam = dev.config.exploration, dev.config.camera
     dev.panda.move_joints(view.q)
     frame = dev.camera.capture(timeout_s=cam.frame_timeout_s)
     T_world_camera = dev.T_world_panda_base @ dev.panda.tool_pose().T_base_tool @ dev.T_flange_camera
     pts, _, pixels = depth_to_cloud(frame.depth, dev.camera.intrinsics().K(), frame.depth_scale,
-                                    depth_min_m=cam.depth_min_m, depth_max_m=cam.depth_max_m)
+                                    depth_min_m=cam.depth_min_m, depth_max_m=cam.depth_max_m,
+                                    distortion=cam.intrinsics.distortion)  # the lens, as the declutter view does
     mask = np.asarray(segment(frame), bool)[pixels[:, 0], pixels[:, 1]]
     keep = (pixels[:, 0] % ex.view_stride_px == 0) & (pixels[:, 1] % ex.view_stride_px == 0)
     world = apply(T_world_camera, pts)
@@ -76,6 +90,9 @@ def execute_view(dev: ExplorationDevices, view, grid: OccupancyGrid, segment) ->
     sigma = ex.depth_sigma_0_m + ex.depth_sigma_k_per_m * pts[keep, 2] ** 2
     grid.integrate(np.broadcast_to(T_world_camera[:3, 3], dirs.shape), dirs, ranges, True,
                    model=LogOdds(ex.log_odds_free, ex.log_odds_occupied), hit_halfwidth=ex.hit_sigmas * sigma)
+    if region is not None:
+        region.mark_clutter(world[keep & ~mask])
+        region.mark_target(world[mask & keep])
     return world[mask & keep]
 
 
@@ -91,8 +108,9 @@ class TouchOutcome:
     guarded_m: float  # travel of the guarded part
 
 
-def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m: float) -> TouchOutcome:
-    """Descend to the line's start, cross known-free space fast, touch guarded, retract; update the grid."""
+def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m: float, region=None) -> TouchOutcome:
+    """Descend to the line's start, cross known-free space fast, touch guarded, retract; update the grid
+    (and ``region``: the contacts' cells are the target's)."""
     cfg, ex = dev.config, dev.config.exploration
     T_base_world, to_tool0 = invert(dev.T_world_ur5_base), invert(dev.T_tool0_gripper)
     tool = lambda T_world_gripper: T_base_world @ T_world_gripper @ to_tool0  # noqa: E731
@@ -101,6 +119,7 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
     T_guard = make_T(T_start[:3, :3], T_start[:3, 3] + touch.direction * fast)
     try:  # a refused command never reaches the arm: the arm stays where it was
         dev.ur5.move_joints(touch.q_above)
+        zero_taxels(dev)  # above the line: the fingers are clear of every object there
         dev.ur5.move_pose(tool(T_start), linear=True)
     except LimitViolation as exc:
         raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
@@ -122,6 +141,8 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
                    model=touch_model)
     for c in contacts:
         grid.mark_occupied(c.points, ex.log_odds_touch_occupied)
+        if region is not None:
+            region.mark_target(c.points)
     return TouchOutcome(result.contacted, contacts, fast, result.travel_m)
 
 
@@ -139,23 +160,18 @@ def _retract(dev: ExplorationDevices, T_base_tool_start: np.ndarray, q_above: np
 
 def known_free_travel(grid: OccupancyGrid, touch) -> float:
     """How far (m) every pad sample can move along the line through cells known free, less a margin."""
-    origins = touch.pad_points
-    dirs = np.tile(touch.direction, (len(origins), 1))
-    step = 0.5 * grid.voxel
-    t = step * np.arange(int(touch.max_travel_m / step) + 1)
-    pts = origins[:, None, :] + t[None, :, None] * dirs[:, None, :]
-    cells = grid.cell_index(pts.reshape(-1, 3)).reshape(len(origins), len(t))
-    p = np.where(cells >= 0, grid.probability().reshape(-1)[np.maximum(cells, 0)], 0.0)
-    blocked = p >= KNOWN_FREE_P
-    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(t) - 1)
-    return float(max(0.0, t[first.min()] - FAST_APPROACH_MARGIN_M))
+    first = grid.distance_to(touch.pad_points, touch.direction, touch.max_travel_m, KNOWN_FREE_P).min()
+    return float(max(0.0, min(first, touch.max_travel_m) - FAST_APPROACH_MARGIN_M))
 
 
 def _contacts(dev: ExplorationDevices, result, opening_m: float) -> list[Contacts]:
-    T_world_tool0 = dev.T_world_ur5_base @ dev.ur5.tool_pose().T_base_tool
+    """The contacting taxels at the touch's peak reading, placed by the flange pose of that moment."""
+    frames = result.peak_frames or result.frames
+    T_base_tool = result.T_base_tool_at_peak if result.peak_frames else dev.ur5.tool_pose().T_base_tool
+    T_world_tool0 = dev.T_world_ur5_base @ T_base_tool
     found = []
     for sensor, sc in zip(dev.tactile, dev.config.tactile):
-        frame = result.frames[sensor.name]
+        frame = frames[sensor.name]
         c = world_contacts(frame.forces, frame.normalised, sensor.layout, T_world_tool0=T_world_tool0,
                            T_tool0_gripper=dev.T_tool0_gripper, gripper=dev.config.gripper, opening_m=opening_m,
                            tau_f=sc.tau_f, t_ns=frame.t_ns)
