@@ -7,9 +7,19 @@ inherits another's arm poses. Figures of merit before any reconstruction:
 coverage = share of the true target's surface samples within 5 mm of an observed
 point; CD = mean distance (cm) from the observed cloud to the true surface (one
 way, observed -> truth). Budgets are the seed's (3 views + 5 touches opaque, 20
-touches transparent). No reconstruction network exists yet, so ``cd_final_cm`` is
-absent, not faked. The target's segment, material flag, region and the other
-objects' points come from the oracle (``controller.phases.explore_oracle``).
+touches transparent). After the run the final cloud goes through the shipped
+reconstruction network (``reconstruct``, as the reconstruct phase does):
+``cd_final_cm`` is the Chamfer distance of the reconstructed model (in the world,
+where the network put it) to the truth, the mean of both directions (cm), the
+definition of ``bench/reconstruction.py``. For the strategies in ``--pose-for`` the
+model is also registered onto the cloud by S-TIQF with scale (as the estimate phase
+does) and scored as the cycle's truth report scores it (``controller/assembly/truth.py``:
+there is no shared model frame for a true ADD with an unknown object): ``pose_adi_cm``
+= mean of truth -> posed model and posed model -> truth nearest distances, ``pose_add_cm``
+= truth -> posed model only; ``ambiguous`` = the registration's flag. ``active_pose``
+adds touches after the budget while the estimate is ambiguous (``explore_pose``).
+The target's segment, material flag, region and box and the other objects' points
+come from the oracle (``controller.phases.explore_oracle``).
 """
 
 import argparse
@@ -40,6 +50,9 @@ def parse_args(argv):
     p.add_argument("--strategies", default=",".join(STRATEGIES))
     p.add_argument("--materials", default=",".join(MATERIALS))
     p.add_argument("--budget-scale", type=float, default=1.0, help="scale the seed's budgets (smoke runs)")
+    p.add_argument("--repeats", type=int, default=1, help="runs per scene and strategy (different run seeds)")
+    p.add_argument("--pose-for", default="active,vision_only,active_pose",
+                   help="strategies whose final cloud is also registered for the pose error ('' for none)")
     p.add_argument("--plot", type=Path, default=None, help="PNG (default: beside the JSON)")
     return p.parse_args(argv)
 
@@ -55,7 +68,8 @@ def scaled_budget(cfg, transparent: bool, scale: float):
     return type(b)(int(round(b.views * scale)), max(1 if b.touches else 0, int(round(b.touches * scale))))
 
 
-def run_one(cfg, scene_seed: int, material: str, strategy: str, run_seed: int, scale: float) -> dict:
+def run_one(cfg, scene_seed: int, material: str, strategy: str, run_seed: int, scale: float,
+            pose: bool = False) -> dict:
     cell = SimCell(cfg, scene_seed)
     cell.world.target.material = material
     cell.world.set_pose("target", cell.world.target.T_world_object)  # rebuild the ray-casting scene
@@ -70,11 +84,39 @@ def run_one(cfg, scene_seed: int, material: str, strategy: str, run_seed: int, s
     for k in range(len(result.steps)):
         pts = result.cloud.up_to(k)
         curve.append(_metrics(tree, truth, pts))
-    return {"scene_seed": scene_seed, "category": cell.world.target.shape.category, "material": material,
+    final = final_estimate(result.cloud.points, target.category, truth, pose, run_seed)
+    pose_checks = [{"steps": c.steps, "ambiguous": c.ambiguous, "hypotheses": c.hypotheses,
+                    "touch": c.touch, "disagreement_m": c.disagreement_m, "seconds": c.seconds,
+                    "reason": c.reason[:160]} for c in result.pose]
+    return {"final": final, "pose_checks": pose_checks, "pose_stopped": result.pose_stopped,
+            "purposes": [s.purpose for s in result.steps], "contacts": [s.contacted for s in result.steps],"scene_seed": scene_seed, "category": cell.world.target.shape.category, "material": material,
             "strategy": strategy, "actions": len(result.steps), "kinds": [s.kind for s in result.steps],
             "stopped": result.stopped, "curve": curve, "decision_times_s": result.decision_times_s,
             "candidates_s": result.candidates_s, "refused_touches": result.refused_touches, "views": len(result.views), "touches": len(result.touches),
             "budget": [budget.views, budget.touches]}
+
+
+def final_estimate(points: np.ndarray, category: str, truth: np.ndarray, pose: bool, seed: int) -> dict:
+    """CD (cm) of the reconstructed model and, with ``pose``, the registered estimate's surface errors (cm)."""
+    from core.errors import PerceptionError
+    from perception.metrics import chamfer_directions
+    from perception.reconstruction import reconstruct
+
+    try:
+        rec = reconstruct(points, category)
+    except PerceptionError as exc:  # too few points: no model, no CD (absent, not faked)
+        return {"cd_final_cm": None, "reason": str(exc)}
+    out = {"cd_final_cm": 50.0 * sum(chamfer_directions(rec.points_world, truth))}
+    if pose:
+        from controller.phases.explore_pose import estimate_pose
+
+        t0 = time.perf_counter()
+        est = estimate_pose(points, category, seed)
+        to_est, to_truth = chamfer_directions(truth, est.posed)
+        out |= {"pose_adi_cm": 50.0 * (to_est + to_truth), "pose_add_cm": 100.0 * to_est,
+                "ambiguous": bool(est.registration.ambiguous), "hypotheses": len(est.registration.hypotheses),
+                "ambiguity_reason": est.registration.ambiguity_reason[:160], "estimate_s": time.perf_counter() - t0}
+    return out
 
 
 def _metrics(tree, truth, pts) -> dict:
@@ -99,11 +141,11 @@ def summarise(runs: list[dict], strategies, materials) -> dict:
             sel = [r for r in runs if r["strategy"] == s and r["material"] == m]
             if not sel:
                 continue
-            n_max = max(sum(r["budget"]) for r in sel)
+            n_max = max(max(sum(r["budget"]), len(r["curve"])) for r in sel)
             finals = [at_actions(r, n_max) for r in sel]
             cds = [f["cd_observed_cm"] for f in finals if f["cd_observed_cm"] is not None]
             curve = [[at_actions(r, n)["coverage"] for r in sel] for n in range(n_max + 1)]
-            summary[s][m] = {
+            summary[s][m] = _estimate_summary(sel) | {
                 "coverage_final": float(np.mean([f["coverage"] for f in finals])),
                 "coverage_final_std": float(np.std([f["coverage"] for f in finals])),
                 "cd_observed_final_cm": float(np.mean(cds)) if cds else None,
@@ -116,24 +158,42 @@ def summarise(runs: list[dict], strategies, materials) -> dict:
     return summary
 
 
+def _estimate_summary(sel: list[dict]) -> dict:
+    """Means and standard deviations of the final estimate's figures over the runs that have them."""
+    out = {}
+    for key in ("cd_final_cm", "pose_adi_cm", "pose_add_cm"):
+        vals = [r["final"][key] for r in sel if r["final"].get(key) is not None]
+        if vals:
+            out[key], out[key.replace("_cm", "_std_cm")] = float(np.mean(vals)), float(np.std(vals))
+    flags = [r["final"]["ambiguous"] for r in sel if "ambiguous" in r["final"]]
+    if flags:
+        out["ambiguous_share"] = float(np.mean(flags))
+    return out
+
+
 def main(argv=None) -> int:
     args = parse_args(argv or [])
     strategies = [s for s in args.strategies.split(",") if s]
     materials = [m for m in args.materials.split(",") if m]
     base = load_config(shipped_path("sim"))
+    pose_for = {s for s in args.pose_for.split(",") if s}
     runs, t0 = [], time.perf_counter()
     for k in range(args.objects):
         category, scene_seed = CATEGORIES[k % len(CATEGORIES)], args.seed * 1000 + k
         cfg = scene_config(base, category)
         for m in materials:
             for s in strategies:
-                runs.append(run_one(cfg, scene_seed, m, s, args.seed * 7919 + k, args.budget_scale))
+                for rep in range(args.repeats):
+                    runs.append(run_one(cfg, scene_seed, m, s, args.seed * 7919 + k + 104729 * rep, args.budget_scale,
+                                        pose=s in pose_for))
     decisions = [t for r in runs for t in r["decision_times_s"]]
     report = {"protocol": {"objects": args.objects, "seed": args.seed, "materials": materials,
                            "coverage_radius_m": COVERAGE_RADIUS_M, "truth_samples": TRUTH_SAMPLES,
                            "budget_scale": args.budget_scale, "oracle_used": list(ORACLE_USED),
-                           "cd_final_cm": "absent: the reconstruction network (issue 16) is not built yet",
-                           "active_pose": "absent: registration hypotheses (issue 13) are not on this branch"},
+                           "repeats": args.repeats, "pose_for": sorted(pose_for),
+                           "cd_final_cm": "reconstruct(final cloud) vs truth, mean of both directions (cm)",
+                           "pose_adi_cm": "S-TIQF-posed model vs truth, mean of both directions (cm; cycle's truth report)",
+                           "pose_add_cm": "truth -> S-TIQF-posed model (cm; cycle's truth report)"},
               "summary": summarise(runs, strategies, materials),
               "decision_time_median_s": float(np.median(decisions)) if decisions else None,
               "decision_time_p90_s": float(np.percentile(decisions, 90)) if decisions else None,

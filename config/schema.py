@@ -463,6 +463,8 @@ class ExplorationConfig(Section):
     # sigma outside it, 0 on the other objects and the table. False: every cell of the box counts.
     target_weighting: bool = True
     target_falloff_m: PositiveFloat = 0.01
+    # active_pose: touches after the budget while the registration stays ambiguous (at most this many).
+    pose_touch_budget: Annotated[int, Field(ge=0)] = 5
 class TargetSelectorConfig(Section):
     """How the declutter phase finds the target in the top view's colour image.
 

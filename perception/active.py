@@ -9,7 +9,9 @@ The ``active`` strategy takes the best net score until the budget is spent or th
 best falls below a threshold; the baselines are the seed's: ``uniform`` (views on
 the hemisphere and touches on the 3 cm grid, in order), ``random`` (the same
 candidates in random order), ``vision_only`` and ``touch_only`` (``active`` with
-one sensor). Baselines take their views first, then their touches.
+one sensor). Baselines take their views first, then their touches. ``active_pose`` chooses
+as ``active`` does; after the budget the explore phase adds touches that tell the
+remaining pose hypotheses apart (``controller/phases/explore_pose.py``).
 """
 
 from dataclasses import dataclass, field
@@ -18,7 +20,7 @@ import numpy as np
 
 from core.errors import PerceptionError
 
-STRATEGIES = ("active", "random", "uniform", "vision_only", "touch_only")
+STRATEGIES = ("active", "random", "uniform", "vision_only", "touch_only", "active_pose")
 KINDS = ("view", "touch")
 
 

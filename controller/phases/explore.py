@@ -18,6 +18,8 @@ import numpy as np
 
 from controller.phases.explore_actions import (KNOWN_FREE_P, ExplorationDevices, TouchRefused, execute_touch,
                                                execute_view, prepare_touching)
+from controller.phases.explore_pose import discriminate_pose
+from core.errors import PerceptionError
 from perception.active import Budget, Costs, Selector
 from perception.information_gain import GainScorer, sweep_bundle, view_bundle
 from perception.occupancy import OccupancyGrid
@@ -43,6 +45,7 @@ class ExplorationTarget:
     obstacle_points: np.ndarray  # (N,3) points of every other object, for touch collision checks
     box_lo: np.ndarray | None = None
     box_hi: np.ndarray | None = None
+    category: str | None = None  # the job's category: active_pose reconstructs and registers it
 
     def target_box(self, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
         if self.box_lo is not None and self.box_hi is not None:
@@ -64,6 +67,7 @@ class Step:
     entropy_after_bits: float
     new_points: int
     contacted: bool | None = None
+    purpose: str = "explore"  # or "pose": an active_pose touch after the budget, to tell hypotheses apart
 
 
 @dataclass
@@ -79,6 +83,8 @@ class ExplorationResult:
     entropy_start_bits: float = 0.0
     decision_times_s: list[float] = field(default_factory=list)
     refused_touches: int = 0  # candidates SafeArm refused the way to; not counted in the budget
+    pose: list = field(default_factory=list)  # active_pose: one PoseCheck per estimate (explore_pose)
+    pose_stopped: str = ""  # active_pose: "not_ambiguous", "budget", "no_separating_touch"
 
 
 def budget_for(config, transparent: bool) -> Budget:
@@ -92,10 +98,15 @@ def budget_for(config, transparent: bool) -> Budget:
 def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strategy: str = "active",
                     budget: Budget | None = None, rng: np.random.Generator | None = None,
                     on_step: Callable | None = None) -> ExplorationResult:
-    """Explore the target until the budget is spent or the best expected net gain is too low."""
+    """Explore the target until the budget is spent or the best expected net gain is too low.
+
+    ``active_pose`` then touches where the pose hypotheses disagree most (``explore_pose``)."""
     cfg, ex = dev.config, dev.config.exploration
     rng = np.random.default_rng(0) if rng is None else rng
     budget = budget_for(cfg, target.transparent) if budget is None else budget
+    if strategy == "active_pose" and not target.category:
+        raise PerceptionError("strategy='active_pose' needs the target's category (ExplorationTarget.category) "
+                              "to reconstruct and register it; give the job's category")
     grid, region = _grid_and_region(cfg, target)
     t0 = time.perf_counter()
     opening = prepare_touching(dev)
@@ -105,40 +116,68 @@ def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strat
                                "budget", grid.total_entropy())
     selector = Selector(strategy, budget, Costs(ex.view_cost, ex.touch_cost, ex.transparent_view_weight,
                                                 ex.min_net_gain), target.transparent, rng)
+    act = _Actions(dev, target, result, opening, on_step)
     while True:
         t_decide = time.perf_counter()
-        gains = scorer.gains(region.gain_weights(KNOWN_FREE_P) if ex.target_weighting else None)
-        touch_gains = gains[len(views):]
-        touch_gains[[bare_first(grid, t) for t in touches]] = 0.0  # it would push the target, not feel it
-        choice = selector.choose(gains[:len(views)], touch_gains)
+        view_gains, touch_gains = touch_and_view_gains(scorer, result, ex.target_weighting)
+        choice = selector.choose(view_gains, touch_gains)
         decision_s = time.perf_counter() - t_decide
         result.decision_times_s.append(decision_s)
         if choice is None:
             spent = all(selector.used[k] >= selector.budget.of(k) for k in ("view", "touch"))
             result.stopped = "budget" if spent else "low_gain"
             break
-        step = len(result.steps)
+        if not act.run(choice, decision_s):
+            selector.refund(choice)
+    if strategy == "active_pose":
+        discriminate_pose(act, selector, lambda: touch_and_view_gains(scorer, result, ex.target_weighting)[1])
+    return result
+
+
+def touch_and_view_gains(scorer: GainScorer, result: ExplorationResult, weighted: bool):
+    """(view gains, touch gains) in bits now; a touch whose bare finger end would meet known
+    surface before its pad scores 0 (it would push the target, not feel it)."""
+    weights = result.region.gain_weights(KNOWN_FREE_P) if weighted else None
+    gains = scorer.gains(weights)
+    n_views = len(result.views)
+    touch_gains = gains[n_views:]
+    touch_gains[[bare_first(result.grid, t) for t in result.touches]] = 0.0
+    return gains[:n_views], touch_gains
+
+
+@dataclass
+class _Actions:
+    """Executes chosen actions and records them as steps of ``result``."""
+
+    dev: ExplorationDevices
+    target: ExplorationTarget
+    result: ExplorationResult
+    opening: float
+    on_step: Callable | None
+
+    def run(self, choice, decision_s: float, purpose: str = "explore") -> bool:
+        """Execute ``choice``; False when SafeArm refused the way to a touch (nothing was done)."""
+        result, grid, step = self.result, self.result.grid, len(self.result.steps)
         if choice.kind == "view":
-            points = execute_view(dev, views[choice.index], grid, target.segment, region)
+            points = execute_view(self.dev, result.views[choice.index], grid, self.target.segment, result.region)
             result.cloud.add(points, "camera", step)
             contacted, new = None, len(points)
         else:
             try:
-                outcome = execute_touch(dev, touches[choice.index], grid, opening, region)
+                outcome = execute_touch(self.dev, result.touches[choice.index], grid, self.opening, result.region)
             except TouchRefused:  # SafeArm refused the way there (e.g. the workspace box): try another
-                selector.refund(choice)
                 result.refused_touches += 1
-                continue
+                return False
             new = 0
             for c in outcome.contacts:
                 result.cloud.add(c.points, "touch", step, normals=-c.normals)  # surface normals face the finger
                 new += len(c)
             contacted = outcome.contacted
         result.steps.append(Step(choice.kind, choice.index, choice.gain, choice.net, decision_s,
-                                 grid.total_entropy(), new, contacted))
-        if on_step is not None:
-            on_step(result, choice)
-    return result
+                                 grid.total_entropy(), new, contacted, purpose))
+        if self.on_step is not None:
+            self.on_step(result, choice)
+        return True
 
 
 def _grid_and_region(cfg, target: ExplorationTarget) -> tuple[OccupancyGrid, TargetRegion]:

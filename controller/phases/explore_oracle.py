@@ -31,7 +31,8 @@ def oracle_target(cell, rng: np.random.Generator) -> ExplorationTarget:
     others = [sample_surface(o.world_parts(), OBSTACLE_SAMPLES, rng)[0]
               for o in world.objects if o.role == "clutter"]
     return ExplorationTarget(lo, hi, target.material == "transparent", oracle_segmenter(cell, index),
-                             np.vstack(others) if others else np.zeros((0, 3)), box_lo.copy(), box_hi.copy())
+                             np.vstack(others) if others else np.zeros((0, 3)), box_lo.copy(), box_hi.copy(),
+                             target.shape.category)
 
 
 def oracle_segmenter(cell, index: int):

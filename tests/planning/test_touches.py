@@ -89,3 +89,42 @@ def test_view_samples_lie_on_the_hemisphere_and_are_reachable(sim_config):
         np.testing.assert_allclose(T[:3, 3], v.T_world_camera[:3, 3], atol=1e-3)
         ahead = v.T_world_camera[:3, 2]
         assert ahead @ (centre - v.T_world_camera[:3, 3]) / 0.55 > 0.999
+
+
+def test_the_pose_above_a_line_hangs_the_fingers_over_the_region(setup):
+    """The arm reaches the pose above in joint space, unchecked against the objects: from beside
+    the target at mid height that swing tipped it; from over the region's top it cannot."""
+    cfg, model, _ = setup
+    fingers = np.vstack(_finger_volume(cfg))
+    T_world_base, T_tool0_gripper = cfg.geometry.T_world_ur5_base.matrix(), cfg.ur5.T_tool0_gripper.matrix()
+    for c in _candidates(setup, np.zeros((0, 3))):
+        T_world_gripper = T_world_base @ model.fk(c.q_above) @ T_tool0_gripper
+        assert apply(T_world_gripper, fingers)[:, 2].min() > HI[2], (c.kind, c.start)
+
+
+class _Grid:
+    """The one grid query ``bare_first`` makes: distance to the first cell at or above ``p_min``,
+    here a slab of occupied space (x >= x_wall) only below ``z_top``."""
+
+    voxel = 0.005
+
+    def __init__(self, x_wall, z_top):
+        self.x_wall, self.z_top = x_wall, z_top
+
+    def distance_to(self, origins, direction, max_m, p_min):
+        d = (self.x_wall - origins[:, 0]) / direction[0]
+        return np.where((origins[:, 2] <= self.z_top) & (d >= 0) & (d <= max_m), d, np.inf)
+
+
+def test_a_touch_whose_bare_finger_end_meets_known_surface_first_is_flagged(setup):
+    from planning.touches import bare_first
+
+    side = [c for c in _candidates(setup, np.zeros((0, 3))) if c.kind == "side" and c.direction[0] > 0.99]
+    assert side
+    c = side[0]
+    pad_bottom = c.pad_points[:, 2].min()
+    assert c.bare_points[:, 2].min() < pad_bottom - 0.01  # the finger hangs below its pad
+    # A wider body below the pad (a bottle's shoulder above it): the bare end meets it, the pad does not.
+    assert bare_first(_Grid(-0.03, pad_bottom - 0.005), c)
+    # Known surface at the pad's height as well: the pad meets it as early, a real touch.
+    assert not bare_first(_Grid(-0.03, c.pad_points[:, 2].max()), c)
