@@ -45,7 +45,8 @@ MATERIALS = ("opaque", "transparent")
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="cell bench exploration", description=__doc__.split("\n")[0])
     p.add_argument("--json", required=True, type=Path)
-    p.add_argument("--objects", type=int, default=6, help="scenes; categories cycle through all six")
+    p.add_argument("--objects", type=int, default=6, help="scenes; categories cycle through --categories")
+    p.add_argument("--categories", default=",".join(CATEGORIES), help="comma list, cycled over the scenes")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--strategies", default=",".join(STRATEGIES))
     p.add_argument("--materials", default=",".join(MATERIALS))
@@ -178,8 +179,12 @@ def main(argv=None) -> int:
     base = load_config(shipped_path("sim"))
     pose_for = {s for s in args.pose_for.split(",") if s}
     runs, t0 = [], time.perf_counter()
+    categories = [c for c in args.categories.split(",") if c]
+    unknown = sorted(set(categories) - set(CATEGORIES))
+    if unknown:
+        raise SystemExit(f"--categories: {unknown} unknown; choose from {', '.join(CATEGORIES)}")
     for k in range(args.objects):
-        category, scene_seed = CATEGORIES[k % len(CATEGORIES)], args.seed * 1000 + k
+        category, scene_seed = categories[k % len(categories)], args.seed * 1000 + k
         cfg = scene_config(base, category)
         for m in materials:
             for s in strategies:
@@ -188,6 +193,7 @@ def main(argv=None) -> int:
                                         pose=s in pose_for))
     decisions = [t for r in runs for t in r["decision_times_s"]]
     report = {"protocol": {"objects": args.objects, "seed": args.seed, "materials": materials,
+                           "categories": categories, "argv": list(argv or []),
                            "coverage_radius_m": COVERAGE_RADIUS_M, "truth_samples": TRUTH_SAMPLES,
                            "budget_scale": args.budget_scale, "oracle_used": list(ORACLE_USED),
                            "repeats": args.repeats, "pose_for": sorted(pose_for),

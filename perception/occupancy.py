@@ -144,15 +144,18 @@ class OccupancyGrid:
         self.update_cells(free, model.free)
         self.update_cells(occupied, model.occupied)
 
-    def distance_to(self, origins: np.ndarray, direction: np.ndarray, max_m: float, p_min: float) -> np.ndarray:
+    def distance_to(self, origins: np.ndarray, direction: np.ndarray, max_m: float, p_min: float,
+                    p_flat: np.ndarray | None = None) -> np.ndarray:
         """Per origin (B,3, world), the distance (m) along ``direction`` to the first cell whose
         P(occupied) >= ``p_min``, sampled every half voxel up to ``max_m``; inf when none is met.
-        Cells outside the grid count as clear."""
+        Cells outside the grid count as clear. ``p_flat``: ``probability()`` flattened, when the
+        caller asks many times of one grid state."""
         origins = np.atleast_2d(np.asarray(origins, float))
         d = np.asarray(direction, float) / np.linalg.norm(direction)
         t = 0.5 * self.voxel * np.arange(int(max_m / (0.5 * self.voxel)) + 1)
         cells = self.cell_index((origins[:, None, :] + t[None, :, None] * d).reshape(-1, 3)).reshape(len(origins), len(t))
-        p = np.where(cells >= 0, self.probability().reshape(-1)[np.maximum(cells, 0)], 0.0)
+        p_flat = self.probability().reshape(-1) if p_flat is None else p_flat
+        p = np.where(cells >= 0, p_flat[np.maximum(cells, 0)], 0.0)
         blocked = p >= p_min
         return np.where(blocked.any(axis=1), t[blocked.argmax(axis=1)], np.inf)
 

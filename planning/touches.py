@@ -105,14 +105,16 @@ def _densified(pad: PadLayout, pitch_m: float) -> PadLayout:
     return pad.model_copy(update={"rows": rows, "cols": cols, "pitch_m": pitch})
 
 
-def bare_first(grid, touch, *, occupied_p: float = 0.5) -> bool:
+def bare_first(grid, touch, *, occupied_p: float = 0.5, p_flat=None) -> bool:
     """True when the finger's bare ends would meet a likely-occupied cell (P >= ``occupied_p``) before
     its pad meets one (or when the pad meets none): the touch would push the target unfelt, e.g.
     3 cm above a contact the lower bare end finds that contact while the pad is over a narrowing."""
     if not len(touch.bare_points):
         return False
-    bare = grid.distance_to(touch.bare_points, touch.direction, touch.max_travel_m, occupied_p).min()
-    pad = grid.distance_to(touch.pad_points, touch.direction, touch.max_travel_m, occupied_p).min()
+    bare = grid.distance_to(touch.bare_points, touch.direction, touch.max_travel_m, occupied_p, p_flat).min()
+    if not np.isfinite(bare):
+        return False
+    pad = grid.distance_to(touch.pad_points, touch.direction, touch.max_travel_m, occupied_p, p_flat).min()
     return bool(np.isfinite(bare) and bare < pad - grid.voxel)
 
 

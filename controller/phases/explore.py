@@ -141,7 +141,8 @@ def touch_and_view_gains(scorer: GainScorer, result: ExplorationResult, weighted
     gains = scorer.gains(weights)
     n_views = len(result.views)
     touch_gains = gains[n_views:]
-    touch_gains[[bare_first(result.grid, t) for t in result.touches]] = 0.0
+    p_flat = result.grid.probability().reshape(-1)
+    touch_gains[[bare_first(result.grid, t, p_flat=p_flat) for t in result.touches]] = 0.0
     return gains[:n_views], touch_gains
 
 

@@ -5,8 +5,9 @@ The estimate is made as the cycle makes it: the shipped network completes the cl
 per-axis scale registers that model onto the cloud (``perception.registration.register``,
 the estimate phase). While the registration says ``ambiguous`` and the pose budget
 (``exploration.pose_touch_budget``) lasts, the next touch is the candidate whose predicted
-first contact differs most across the hypotheses (``touch_disagreement``: the spread of
-the contacts, or a hit under some and a miss under others). With a single hypothesis
+first contact differs most across the hypotheses (``touch_disagreement``'s spread of the
+predicted contacts, times the share of hypotheses under which it hits: the estimate is
+made from the cloud, so a touch that meets nothing cannot change it). With a single hypothesis
 the ambiguity is a free motion or too few points, which no pair of hypotheses can
 point at: the touch is then the one with the highest expected gain, the points on
 another side that the ambiguity test asks for. Touches that would push the target
@@ -95,18 +96,23 @@ def discriminate_pose(act, selector, touch_gains, seed: int = 0) -> PoseEstimate
 def _next_touch(act, selector, gains: np.ndarray, estimate: PoseEstimate | None, check: PoseCheck) -> Choice | None:
     result = act.result
     touches = result.touches
-    feasible = np.array([i for i in range(len(touches))
-                         if i not in selector.done["touch"] and not bare_first(result.grid, touches[i])], int)
+    p_flat = result.grid.probability().reshape(-1) if hasattr(result.grid, "probability") else None
+    feasible = np.array([i for i in range(len(touches)) if i not in selector.done["touch"]
+                         and not bare_first(result.grid, touches[i], p_flat=p_flat)], int)
     if not len(feasible):
         return None
     if estimate is not None and len(estimate.registration.hypotheses) > 1:
         lines = [touches[i] for i in feasible]
         d = touch_disagreement(estimate.model, estimate.registration.hypotheses,
                                np.array([t.start for t in lines]), np.array([t.direction for t in lines]))
-        k = int(np.argmax(d.score))
-        if d.score[k] > 0:
+        # Only a contact changes the estimate (it is made from the cloud's points): the spread of
+        # the predicted contacts counts as often as the line hits. Lines hitting under some
+        # hypotheses only (``score``'s split term) missed the real object five times in five.
+        useful = d.spread * d.hit_fraction
+        k = int(np.argmax(useful))
+        if useful[k] > 0:
             i = int(feasible[k])
-            check.touch, check.disagreement_m = i, float(d.score[k])
+            check.touch, check.disagreement_m = i, float(useful[k])
             return Choice("touch", i, float(gains[i]), float(gains[i] - selector.costs.touch))
     i = int(feasible[np.argmax(gains[feasible])])
     check.touch = i

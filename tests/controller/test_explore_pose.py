@@ -28,7 +28,7 @@ def _touch(start, direction):
 class _NoSurfaceKnown:
     voxel = 0.005
 
-    def distance_to(self, origins, direction, max_m, p_min):
+    def distance_to(self, origins, direction, max_m, p_min, p_flat=None):
         return np.full(len(origins), np.inf)
 
 

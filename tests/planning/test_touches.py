@@ -111,7 +111,7 @@ class _Grid:
     def __init__(self, x_wall, z_top):
         self.x_wall, self.z_top = x_wall, z_top
 
-    def distance_to(self, origins, direction, max_m, p_min):
+    def distance_to(self, origins, direction, max_m, p_min, p_flat=None):
         d = (self.x_wall - origins[:, 0]) / direction[0]
         return np.where((origins[:, 2] <= self.z_top) & (d >= 0) & (d <= max_m), d, np.inf)
 
