@@ -218,8 +218,9 @@ def plot(report: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     materials = report["protocol"]["materials"]
-    fig, axes = plt.subplots(2, len(materials), figsize=(5.5 * len(materials), 7.5), squeeze=False)
+    fig, axes = plt.subplots(3, len(materials), figsize=(5.5 * len(materials), 11), squeeze=False)
     for col, m in enumerate(materials):
+        bars = []
         for s, per in report["summary"].items():
             if m not in per:
                 continue
@@ -231,9 +232,20 @@ def plot(report: dict, path: Path) -> None:
             cd = [np.nanmean([np.nan if at_actions(r, n)["cd_observed_cm"] is None else at_actions(r, n)["cd_observed_cm"]
                               for r in runs]) if n else np.nan for n in x]
             axes[1, col].plot(x, cd, marker="o", label=s)
+            bars.append((s, per[m].get("cd_final_cm"), per[m].get("cd_final_std_cm"),
+                         per[m].get("pose_adi_cm"), per[m].get("pose_adi_std_cm")))
         axes[0, col].set(title=f"{m} targets", xlabel="actions", ylabel="surface coverage (5 mm)")
         axes[1, col].set(xlabel="actions", ylabel="CD observed -> truth (cm)")
         axes[0, col].legend(fontsize=8)
+        xs = np.arange(len(bars))
+        nan = lambda v: np.nan if v is None else v  # noqa: E731
+        axes[2, col].bar(xs - 0.2, [nan(b[1]) for b in bars], 0.4, yerr=[nan(b[2]) for b in bars],
+                         label="CD of the reconstruction")
+        axes[2, col].bar(xs + 0.2, [nan(b[3]) for b in bars], 0.4, yerr=[nan(b[4]) for b in bars],
+                         label="pose ADI (S-TIQF)")
+        axes[2, col].set_xticks(xs, [b[0] for b in bars], fontsize=8)
+        axes[2, col].set(ylabel="cm, final cloud")
+        axes[2, col].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
