@@ -12,8 +12,10 @@ from core.errors import ConfigError
 
 @pytest.fixture(scope="module")
 def explore_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("explore") / "seed2"
-    assert main(["explore", "--sim", "--seed", "2", "--budget", "1,1", "--out", str(out)]) == 0
+    # Seed 0: an opaque target. Seed 2's is glass, where the region-weighted view gain is worth
+    # nothing (as it should be): active then touches only.
+    out = tmp_path_factory.mktemp("explore") / "seed0"
+    assert main(["explore", "--sim", "--seed", "0", "--budget", "1,1", "--out", str(out)]) == 0
     return out
 
 
