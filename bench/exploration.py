@@ -31,6 +31,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from config.loader import load_config, shipped_path
+from core.errors import CellError
 from controller.phases.explore import budget_for, run_exploration
 from controller.phases.explore_actions import sim_exploration_devices
 from controller.phases.explore_oracle import ORACLE_USED, oracle_target
@@ -178,7 +179,7 @@ def main(argv=None) -> int:
     materials = [m for m in args.materials.split(",") if m]
     base = load_config(shipped_path("sim"))
     pose_for = {s for s in args.pose_for.split(",") if s}
-    runs, t0 = [], time.perf_counter()
+    runs, held, t0 = [], [], time.perf_counter()
     categories = [c for c in args.categories.split(",") if c]
     unknown = sorted(set(categories) - set(CATEGORIES))
     if unknown:
@@ -189,8 +190,12 @@ def main(argv=None) -> int:
         for m in materials:
             for s in strategies:
                 for rep in range(args.repeats):
-                    runs.append(run_one(cfg, scene_seed, m, s, args.seed * 7919 + k + 104729 * rep, args.budget_scale,
-                                        pose=s in pose_for))
+                    try:
+                        runs.append(run_one(cfg, scene_seed, m, s, args.seed * 7919 + k + 104729 * rep,
+                                            args.budget_scale, pose=s in pose_for))
+                    except CellError as exc:  # the cell held (e.g. a protective stop): reported, not averaged
+                        held.append({"scene_seed": scene_seed, "category": category, "material": m,
+                                     "strategy": s, "repeat": rep, "held": f"{type(exc).__name__}: {exc}"})
     decisions = [t for r in runs for t in r["decision_times_s"]]
     report = {"protocol": {"objects": args.objects, "seed": args.seed, "materials": materials,
                            "categories": categories, "argv": list(argv or []),
@@ -204,7 +209,7 @@ def main(argv=None) -> int:
               "decision_time_median_s": float(np.median(decisions)) if decisions else None,
               "decision_time_p90_s": float(np.percentile(decisions, 90)) if decisions else None,
               "candidates_median_s": float(np.median([r["candidates_s"] for r in runs])) if runs else None,
-              "wall_s": time.perf_counter() - t0, "runs": runs}
+              "wall_s": time.perf_counter() - t0, "held_runs": held, "runs": runs}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(report, indent=1))
     plot(report, args.plot or args.json.with_suffix(".png"))
