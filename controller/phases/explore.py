@@ -16,25 +16,43 @@ from typing import Callable
 
 import numpy as np
 
-from controller.phases.explore_actions import (ExplorationDevices, TouchRefused, execute_touch, execute_view,
-                                               prepare_touching)
+from controller.phases.explore_actions import (KNOWN_FREE_P, ExplorationDevices, TouchRefused, execute_touch,
+                                               execute_view, prepare_touching)
+from controller.phases.explore_pose import discriminate_pose
+from core.errors import PerceptionError
 from perception.active import Budget, Costs, Selector
 from perception.information_gain import GainScorer, sweep_bundle, view_bundle
 from perception.occupancy import OccupancyGrid
+from perception.target_region import TargetRegion
 from perception.visuotactile_cloud import VisuoTactileCloud
-from planning.touches import pad_specs, touch_candidates
+from planning.touches import bare_first, pad_specs, touch_candidates
 from planning.views import view_candidates
 
 
 @dataclass
 class ExplorationTarget:
-    """What the phase knows of the target before it starts (world frame, m)."""
+    """What the phase knows of the target before it starts (world frame, m).
+
+    ``region_lo``/``region_hi``: the grid's box (the target's box and a margin);
+    ``box_lo``/``box_hi``: the target segment's own box, the prior of its surface region
+    (None: the region less ``exploration.region_margin_m``, down to the region's floor).
+    """
 
     region_lo: np.ndarray
     region_hi: np.ndarray
     transparent: bool
     segment: Callable  # RGBDFrame -> (H, W) bool mask of the target
     obstacle_points: np.ndarray  # (N,3) points of every other object, for touch collision checks
+    box_lo: np.ndarray | None = None
+    box_hi: np.ndarray | None = None
+    category: str | None = None  # the job's category: active_pose reconstructs and registers it
+
+    def target_box(self, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.box_lo is not None and self.box_hi is not None:
+            return np.asarray(self.box_lo, float), np.asarray(self.box_hi, float)
+        lo, hi = np.asarray(self.region_lo, float) + margin_m, np.asarray(self.region_hi, float) - margin_m
+        lo[2] = self.region_lo[2]
+        return lo, np.maximum(hi, lo + 1e-3)
 
 
 @dataclass
@@ -49,12 +67,14 @@ class Step:
     entropy_after_bits: float
     new_points: int
     contacted: bool | None = None
+    purpose: str = "explore"  # or "pose": an active_pose touch after the budget, to tell hypotheses apart
 
 
 @dataclass
 class ExplorationResult:
     cloud: VisuoTactileCloud
     grid: OccupancyGrid
+    region: TargetRegion
     steps: list[Step]
     views: list
     touches: list
@@ -63,6 +83,8 @@ class ExplorationResult:
     entropy_start_bits: float = 0.0
     decision_times_s: list[float] = field(default_factory=list)
     refused_touches: int = 0  # candidates SafeArm refused the way to; not counted in the budget
+    pose: list = field(default_factory=list)  # active_pose: one PoseCheck per estimate (explore_pose)
+    pose_stopped: str = ""  # active_pose: "not_ambiguous", "budget", "no_separating_touch"
 
 
 def budget_for(config, transparent: bool) -> Budget:
@@ -76,52 +98,101 @@ def budget_for(config, transparent: bool) -> Budget:
 def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strategy: str = "active",
                     budget: Budget | None = None, rng: np.random.Generator | None = None,
                     on_step: Callable | None = None) -> ExplorationResult:
-    """Explore the target until the budget is spent or the best expected net gain is too low."""
+    """Explore the target until the budget is spent or the best expected net gain is too low.
+
+    ``active_pose`` then touches where the pose hypotheses disagree most (``explore_pose``)."""
     cfg, ex = dev.config, dev.config.exploration
     rng = np.random.default_rng(0) if rng is None else rng
     budget = budget_for(cfg, target.transparent) if budget is None else budget
-    grid = OccupancyGrid(target.region_lo, target.region_hi, ex.voxel_m, clamp=ex.log_odds_clamp,
-                         prior=ex.prior_occupancy)
+    if strategy == "active_pose" and not target.category:
+        raise PerceptionError("strategy='active_pose' needs the target's category (ExplorationTarget.category) "
+                              "to reconstruct and register it; give the job's category")
+    grid, region = _grid_and_region(cfg, target)
     t0 = time.perf_counter()
     opening = prepare_touching(dev)
     views, touches = _candidates(dev, target, grid, opening, rng)
     scorer = GainScorer(grid, _bundles(dev, grid, views, touches))
-    result = ExplorationResult(VisuoTactileCloud(), grid, [], views, touches, time.perf_counter() - t0, "budget",
-                               grid.total_entropy())
+    result = ExplorationResult(VisuoTactileCloud(), grid, region, [], views, touches, time.perf_counter() - t0,
+                               "budget", grid.total_entropy())
     selector = Selector(strategy, budget, Costs(ex.view_cost, ex.touch_cost, ex.transparent_view_weight,
                                                 ex.min_net_gain), target.transparent, rng)
+    act = _Actions(dev, target, result, opening, on_step)
     while True:
         t_decide = time.perf_counter()
-        gains = scorer.gains()
-        choice = selector.choose(gains[:len(views)], gains[len(views):])
+        view_gains, touch_gains = touch_and_view_gains(scorer, result, ex.target_weighting)
+        choice = selector.choose(view_gains, touch_gains)
         decision_s = time.perf_counter() - t_decide
         result.decision_times_s.append(decision_s)
         if choice is None:
             spent = all(selector.used[k] >= selector.budget.of(k) for k in ("view", "touch"))
             result.stopped = "budget" if spent else "low_gain"
             break
-        step = len(result.steps)
+        if not act.run(choice, decision_s):
+            selector.refund(choice)
+    if strategy == "active_pose":
+        discriminate_pose(act, selector, lambda: touch_and_view_gains(scorer, result, ex.target_weighting)[1])
+    return result
+
+
+def touch_and_view_gains(scorer: GainScorer, result: ExplorationResult, weighted: bool):
+    """(view gains, touch gains) in bits now; a touch whose bare finger end would meet known
+    surface before its pad scores 0 (it would push the target, not feel it)."""
+    weights = result.region.gain_weights(KNOWN_FREE_P) if weighted else None
+    gains = scorer.gains(weights)
+    n_views = len(result.views)
+    touch_gains = gains[n_views:]
+    p_flat = result.grid.probability().reshape(-1)
+    touch_gains[[bare_first(result.grid, t, p_flat=p_flat) for t in result.touches]] = 0.0
+    return gains[:n_views], touch_gains
+
+
+@dataclass
+class _Actions:
+    """Executes chosen actions and records them as steps of ``result``."""
+
+    dev: ExplorationDevices
+    target: ExplorationTarget
+    result: ExplorationResult
+    opening: float
+    on_step: Callable | None
+
+    def run(self, choice, decision_s: float, purpose: str = "explore") -> bool:
+        """Execute ``choice``; False when SafeArm refused the way to a touch (nothing was done)."""
+        result, grid, step = self.result, self.result.grid, len(self.result.steps)
         if choice.kind == "view":
-            points = execute_view(dev, views[choice.index], grid, target.segment)
+            points = execute_view(self.dev, result.views[choice.index], grid, self.target.segment, result.region)
             result.cloud.add(points, "camera", step)
             contacted, new = None, len(points)
         else:
             try:
-                outcome = execute_touch(dev, touches[choice.index], grid, opening)
+                outcome = execute_touch(self.dev, result.touches[choice.index], grid, self.opening, result.region)
             except TouchRefused:  # SafeArm refused the way there (e.g. the workspace box): try another
-                selector.refund(choice)
                 result.refused_touches += 1
-                continue
+                return False
             new = 0
             for c in outcome.contacts:
                 result.cloud.add(c.points, "touch", step, normals=-c.normals)  # surface normals face the finger
                 new += len(c)
             contacted = outcome.contacted
         result.steps.append(Step(choice.kind, choice.index, choice.gain, choice.net, decision_s,
-                                 grid.total_entropy(), new, contacted))
-        if on_step is not None:
-            on_step(result, choice)
-    return result
+                                 grid.total_entropy(), new, contacted, purpose))
+        if self.on_step is not None:
+            self.on_step(result, choice)
+        return True
+
+
+def _grid_and_region(cfg, target: ExplorationTarget) -> tuple[OccupancyGrid, TargetRegion]:
+    """The grid over the target's region, its other objects' points marked occupied (the
+    segmentation saw them: beams through them are blocked), and the target's region weights."""
+    ex = cfg.exploration
+    grid = OccupancyGrid(target.region_lo, target.region_hi, ex.voxel_m, clamp=ex.log_odds_clamp,
+                         prior=ex.prior_occupancy)
+    if len(target.obstacle_points):
+        grid.mark_occupied(target.obstacle_points, ex.log_odds_occupied)
+    box_lo, box_hi = target.target_box(ex.region_margin_m)
+    region = TargetRegion(grid, box_lo, box_hi, falloff_m=ex.target_falloff_m,
+                          obstacle_points=target.obstacle_points)
+    return grid, region
 
 
 def _candidates(dev: ExplorationDevices, target: ExplorationTarget, grid: OccupancyGrid, opening: float, rng):
@@ -154,11 +225,12 @@ def exploration_target(seg, config, selector, *, transparent: bool) -> Explorati
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     box = obs.obb_centre + (corners * obs.obb_half_extents) @ obs.obb_axes.T
     margin = config.exploration.region_margin_m
-    lo, hi = box.min(axis=0) - margin, box.max(axis=0) + margin
+    box_lo, box_hi = box.min(axis=0), box.max(axis=0)
+    lo, hi = box_lo - margin, box_hi + margin
     lo[2] = max(lo[2], 0.0)  # the table top bounds the region from below
     others = [o.points for o in seg.objects if o.has_depth and len(o.points)]
     return ExplorationTarget(lo, hi, bool(transparent), lambda frame: selector.mask(frame.colour),
-                             np.vstack(others) if others else np.zeros((0, 3)))
+                             np.vstack(others) if others else np.zeros((0, 3)), box_lo, box_hi)
 
 
 class ExplorePhase:
