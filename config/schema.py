@@ -495,7 +495,8 @@ class DeclutterConfig(Section):
     ``overlap_height_margin_m`` higher. Actions: a grasp when the object's width along
     the closing axis plus ``grasp_margin_m`` fits ``grasp_max_width_m``; a push of
     ``push_distance_m``; grasped objects go to ``drop_zone_xy_m``. At most
-    ``action_budget`` actions (retries included) per phase.
+    ``action_budget`` actions (retries included) per phase. A target seen to move more than
+    ``target_motion_limit_m`` between two top views ends the phase held.
     """
 
     top_view_eye_m: Vec3 = [0.0, 0.1, 0.65]
@@ -521,6 +522,7 @@ class DeclutterConfig(Section):
     approach_height_m: PositiveFloat = 0.12
     drop_zone_xy_m: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.42, -0.22]
     action_budget: Annotated[int, Field(ge=1, le=50)] = 10
+    target_motion_limit_m: PositiveFloat = 0.01
     target_selector: TargetSelectorConfig = TargetSelectorConfig()
 
 

@@ -31,7 +31,8 @@ from perception.cloud import _normalised, depth_to_cloud
 from perception.transparency import surface_patches
 from core.polygons import convex_footprint
 
-TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, see _top_height)
+TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, see _seen_heights)
+BOTTOM_PERCENTILE = 5.0  # the lowest of its seen surface, as robustly (what lies under it is lower still)
 OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
 OCCLUSION_MIN_PX = 3
 TABLE_TINT_TOLERANCE = 0.5  # of colour_tolerance: a transparent object's tint over the table
@@ -73,6 +74,7 @@ class ObjectObservation:
     footprint: np.ndarray
     has_depth: bool = True
     covers_target: bool = False  # borders the target's mask in the image and is nearer the camera there
+    bottom_m: float = float("nan")  # lowest of its seen surface above the table (m): anything it lies on is lower
 
 
 @dataclass
@@ -150,7 +152,10 @@ def cluster_on_grid(pixels: np.ndarray, points: np.ndarray, colours: np.ndarray,
 def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlane, *, is_target: bool = False,
              has_depth: bool = True, height_m: float | None = None) -> ObjectObservation:
     """An observation from an object's world points: footprint, upright oriented box, height."""
-    height = _top_height(plane.height(points), pixels) if height_m is None else height_m
+    if height_m is None:
+        height, bottom = _seen_heights(plane.height(points), pixels)
+    else:
+        height, bottom = height_m, height_m
     footprint = convex_footprint(points[:, :2])
     yaw, centre_xy, half_xy = min_area_rectangle(footprint)
     c, s = np.cos(yaw), np.sin(yaw)
@@ -158,12 +163,14 @@ def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlan
     top = height if np.isfinite(height) else 0.0
     return ObjectObservation(name, is_target, points, pixels, points.mean(axis=0),
                              np.array([centre_xy[0], centre_xy[1], top / 2]), axes,
-                             np.array([half_xy[0], half_xy[1], top / 2]), height, footprint, has_depth)
+                             np.array([half_xy[0], half_xy[1], top / 2]), height, footprint, has_depth,
+                             bottom_m=bottom)
 
 
-def _top_height(heights: np.ndarray, pixels: np.ndarray) -> float:
-    """TOP_PERCENTILE of the heights (m) after a median over each pixel's 3x3 neighbours in the object
-    (pixel grid of any stride): the median keeps a rim a few pixels wide but not single noisy returns."""
+def _seen_heights(heights: np.ndarray, pixels: np.ndarray) -> tuple[float, float]:
+    """(top, bottom): TOP_PERCENTILE and BOTTOM_PERCENTILE of the heights (m) after a median over each
+    pixel's 3x3 neighbours in the object (pixel grid of any stride): the median keeps a rim a few pixels
+    wide but not single noisy returns."""
     rows = np.unique(pixels[:, 0])
     step = int(np.diff(rows).min()) if len(rows) > 1 else 1
     grid = (pixels - pixels.min(axis=0)) // step
@@ -172,7 +179,8 @@ def _top_height(heights: np.ndarray, pixels: np.ndarray) -> float:
     h, w = image.shape
     stack = [image[1 + dr:h - 1 + dr, 1 + dc:w - 1 + dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
     smooth = np.nanmedian(np.stack(stack)[:, grid[:, 0], grid[:, 1]], axis=0)
-    return float(np.percentile(smooth, TOP_PERCENTILE))
+    top, bottom = np.percentile(smooth, [TOP_PERCENTILE, BOTTOM_PERCENTILE])
+    return float(top), float(bottom)
 
 
 def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:

@@ -14,7 +14,15 @@ points), so that ``SafeArm`` never refuses a plan this module kept.
   narrow axis and turns of it. The object is carried to the drop zone.
 - Push: the closed fingers stand behind the object and sweep it straight away
   from the target (and at turns of that direction) by ``push_distance_m``; the
-  swept footprint must keep clear of the target and stay on the table.
+  swept footprint, and the fingers' own sweep, must keep clear of the target and
+  the object stay on the table.
+- What an object lies on is hidden under it: a grasp of an object lying on another
+  (or seen covering the target) keeps its fingertips above the object's own seen
+  bottom and above what it lies on, and a sweep off the target passes only under a
+  flat object's seen surface, never through the target's hidden top.
+- Joint-space moves happen with the fingertips above every object seen
+  (``TRANSIT_CLEARANCE_M``), checked at samples along the joint path; descents,
+  lifts and sweeps are straight lines.
 
 Objects are duck-typed: ``name``, ``points`` (N, 3), ``footprint`` (K, 2) and
 ``height_m`` (top above the table), as ``perception.segmentation`` gives them.
@@ -38,8 +46,13 @@ PUSH_STANDOFF_M = 0.008  # the fingers come down this far behind the object
 TARGET_CLEARANCE_M = 0.01  # a pushed object's sweep keeps this far from the target
 TABLE_MARGIN_M = 0.03  # a pushed object stays this far inside the table's edge
 MIN_TIP_Z_M = 0.004
-CONTACT_BAND_M = 0.006  # footprint points this close to a jaw's extreme count as its contact  # fingertips never go lower above the table
-LIFT_M = 0.15  # a grasped object is lifted this far above its grasp
+CONTACT_BAND_M = 0.006  # footprint points this close to a jaw's extreme count as its contact
+LIFT_M = 0.15  # a grasped object is lifted at least this far above its grasp
+CARRY_CLEARANCE_M = 0.01  # a carried object's lowest possible point passes this far above the tallest object seen
+TRANSIT_CLEARANCE_M = 0.05  # joint-space moves start and end with the fingertips this far above every object seen
+JOINT_PATH_SAMPLES = 16  # a joint-space move is checked at this many configurations along it
+LID_BITE_M = 0.002  # sweeping an object off the target, the fingertips are at least this far below its seen top
+FLAT_MAX_M = 0.012  # an object on the target is swept off only when its seen surface spans at most this height
 MIN_GRIP_M = 0.012  # a grasp made shallower to keep the gripper body clear still holds this much of the object
 # The envelope's tool box over the fingers' whole stroke (config/safety_limits.py): against the scene's
 # objects the fingers are checked where they really go (``_points_in_finger``), not over the stroke.
@@ -105,10 +118,18 @@ def raised(T: np.ndarray, dz: float) -> np.ndarray:
     return out
 
 
-def reachable(poses: list[np.ndarray], ctx: ActionContext, obstacles: list[Box]) -> tuple[bool, str]:
-    """IK for every pose in turn (each seeded by the last), inside the workspace, without collision."""
+def reachable(poses: list[np.ndarray], ctx: ActionContext, obstacles: list[Box],
+              linear: list[bool] | None = None) -> tuple[bool, str]:
+    """IK for every pose in turn (each seeded by the last), inside the workspace, without collision.
+
+    ``linear[i]`` False (the default for every pose) means pose i is reached by a joint-space move from
+    the one before (the first from ``ctx.q_seed``): that path is checked at ``JOINT_PATH_SAMPLES``
+    configurations with the fingers counting against the scene, and so is the way back to ``q_seed``
+    (the executor returns the arm there after every action). The path is taken straight in joint
+    space; the arm's time-optimal trajectory stays close to it."""
+    linear = [False] * len(poses) if linear is None else linear
     q = ctx.q_seed
-    for T in poses:
+    for T, is_line in zip(poses, linear):
         tip = T[:3, 3] + T[:3, 2] * ctx.tip_offset_m
         for point in (T[:3, 3], tip):
             if not ctx.workspace.contains(point):
@@ -120,8 +141,21 @@ def reachable(poses: list[np.ndarray], ctx: ActionContext, obstacles: list[Box])
             return False, f"the arm collides at gripper position {np.round(T[:3, 3], 3).tolist()}"
         if not _body_clear(ctx.envelope, [solution.q]):
             return False, f"the safety envelope refuses gripper position {np.round(T[:3, 3], 3).tolist()}"
+        if not is_line and _path_collides(ctx.model, q, solution.q, obstacles):
+            return False, f"the joint move to gripper position {np.round(T[:3, 3], 3).tolist()} sweeps through the scene"
         q = solution.q
+    if _path_collides(ctx.model, q, ctx.q_seed, obstacles):
+        return False, "the joint move back to the start posture sweeps through the scene"
     return True, ""
+
+
+def _path_collides(model: RobotModel, q0, q1, obstacles: list[Box]) -> bool:
+    """Any collision (the fingers' stroke box included) strictly between ``q0`` and ``q1`` in joint space."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    for s in np.linspace(0.0, 1.0, JOINT_PATH_SAMPLES + 2)[1:-1]:
+        if model.collision_report(q0 + s * (q1 - q0), obstacles).pairs:
+            return True
+    return False
 
 
 def _collides(model: RobotModel, q, obstacles: list[Box]) -> bool:
@@ -157,6 +191,47 @@ def _points_in_finger(points: np.ndarray, centre_xy, along, across, half_along, 
 def _other_points(others) -> np.ndarray:
     pts = [o.points for o in others if len(o.points)]
     return np.vstack(pts) if pts else np.zeros((0, 3))
+
+
+def seen_bottom(obj) -> float:
+    """Lowest of the object's seen surface above the table (m): ``bottom_m`` from the segmentation, else its
+    lowest point."""
+    bottom = getattr(obj, "bottom_m", float("nan"))
+    if np.isfinite(bottom):
+        return float(bottom)
+    return float(obj.points[:, 2].min()) if len(obj.points) else 0.0
+
+
+def support_floor(obj, others, target, cfg: DeclutterConfig) -> float | None:
+    """Lowest fingertip height (m) that stays clear of what ``obj`` lies on, or None when it lies on nothing.
+
+    ``obj`` lies on another object when their footprints share ``min_overlap_area_m2`` and its top is
+    ``overlap_height_margin_m`` higher (the graph's overlap rule), or when it is seen covering the target.
+    What it lies on is hidden under it, so the fingertips stay above its own seen bottom as well as above
+    the seen tops of what it lies on (plus a finger margin)."""
+    under = [o for o in others if np.isfinite(o.height_m) and o.height_m + cfg.overlap_height_margin_m < obj.height_m
+             and intersection_area(obj.footprint, o.footprint) >= cfg.min_overlap_area_m2]
+    covers = target is not None and getattr(obj, "covers_target", False)
+    if not under and not covers:
+        return None
+    tops = [o.height_m + FINGER_MARGIN_M for o in under]
+    if covers and np.isfinite(target.height_m):
+        tops.append(target.height_m + FINGER_MARGIN_M)
+    return max([seen_bottom(obj), *tops])
+
+
+def _finger_sweep(start_xy, end_xy, d, half_along, half_across) -> np.ndarray:
+    """Convex polygon (world xy) the closed fingers cover from ``start_xy`` to ``end_xy`` (push along ``d``)."""
+    x = np.array([-d[1], d[0]])
+    corners = [c + sa * d * half_along + sx * x * half_across for c in (start_xy, end_xy)
+               for sa in (-1, 1) for sx in (-1, 1)]
+    return convex_footprint(np.array(corners))
+
+
+def _transit_tip_z(obj, others) -> float:
+    """Fingertip height (m) for joint-space moves: above the tallest object seen."""
+    tops = [o.height_m for o in [obj, *others] if np.isfinite(o.height_m)]
+    return max(tops, default=0.0) + TRANSIT_CLEARANCE_M
 
 
 def _rot(v, deg):
@@ -211,13 +286,23 @@ def _contact_interval(fp: np.ndarray, band: np.ndarray, x: np.ndarray) -> tuple[
     return float(along.min()), float(along.max())
 
 
-def plan_grasp(obj, others, ctx: ActionContext) -> tuple[ActionPlan | None, str]:
-    """A checked top-down antipodal grasp of ``obj`` and its carry to the drop zone, or (None, why not)."""
+def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan | None, str]:
+    """A checked top-down antipodal grasp of ``obj`` and its carry to the drop zone, or (None, why not).
+
+    ``target`` (the target's observation, or None) matters when ``obj`` is seen covering it: the
+    fingertips then stay above the object's seen bottom (``support_floor``)."""
     cfg, g = ctx.declutter, ctx.gripper
     if not np.isfinite(obj.height_m):
         return None, f"{obj.name}: its height is unknown (no depth), a grasp cannot be placed"
     top = obj.height_m
     nominal_tip_z = max(top - min(cfg.grasp_depth_m, 0.7 * top), MIN_TIP_Z_M)
+    floor = support_floor(obj, others, target, cfg)
+    if floor is not None and floor > top - min(MIN_GRIP_M, 0.7 * top):
+        return None, (f"{obj.name}: lies on another object and shows only {max(top - floor, 0) * 1000:.0f} mm of its "
+                      f"own side above it: too thin to grasp without the fingers reaching what is under it")
+    nominal_tip_z = max(nominal_tip_z, floor or 0.0)
+    transit = _transit_tip_z(obj, others)
+    max_top = transit - TRANSIT_CLEARANCE_M
     clutter = _other_points(others)
     obstacles = obstacle_boxes(others, ctx)
     why = f"{obj.name}: wider than the {cfg.grasp_max_width_m * 1000:.0f} mm grasp limit along every axis tried"
@@ -239,11 +324,13 @@ def plan_grasp(obj, others, ctx: ActionContext) -> tuple[ActionPlan | None, str]
             why = f"{obj.name}: a neighbour stands where a finger must go down"
             continue
         T_grasp = gripper_down([centre[0], centre[1], tip_z], c, ctx)
-        T_pre = raised(T_grasp, cfg.approach_height_m + top - tip_z)
-        T_lift = raised(T_grasp, LIFT_M + top - tip_z)
-        drop_tip = [cfg.drop_zone_xy_m[0], cfg.drop_zone_xy_m[1], LIFT_M + top]
+        T_pre = raised(T_grasp, max(cfg.approach_height_m + top, transit) - tip_z)
+        # Lifted straight up until the object, which may reach down to the table, clears everything seen.
+        lift_tip_z = max(tip_z + LIFT_M, max_top + CARRY_CLEARANCE_M + tip_z)
+        T_lift = raised(T_grasp, lift_tip_z - tip_z)
+        drop_tip = [cfg.drop_zone_xy_m[0], cfg.drop_zone_xy_m[1], lift_tip_z]
         T_drop = gripper_down(drop_tip, c, ctx)
-        ok, why_not = reachable([T_pre, T_grasp, T_lift, T_drop], ctx, obstacles)
+        ok, why_not = reachable([T_pre, T_grasp, T_lift, T_drop], ctx, obstacles, [False, True, True, False])
         if not ok:
             why = f"{obj.name}: grasp {why_not}"
             continue
@@ -266,15 +353,24 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
     top = obj.height_m if np.isfinite(obj.height_m) else cfg.push_height_m
     tip_z = max(min(cfg.push_height_m, 0.6 * top), MIN_TIP_Z_M)
     # On the target: over its footprint, or seen covering it (the target's seen footprint may be a sliver).
-    on_target = target is not None and (getattr(obj, "covers_target", False)
-                                        or intersection_area(fp, target.footprint) > 0)
-    if on_target:  # it lies on the target: sweep it off above the target's top
-        if not np.isfinite(target.height_m) or target.height_m + 2 * FINGER_MARGIN_M > top:
+    on_target = target is not None and (getattr(obj, "covers_target", False) or (
+        intersection_area(fp, target.footprint) >= cfg.min_overlap_area_m2
+        and not (np.isfinite(target.height_m) and top <= target.height_m + cfg.overlap_height_margin_m)))
+    if on_target:  # it lies on the target: sweep it off under its own seen surface, above the target's top
+        if not np.isfinite(obj.height_m):
+            return None, f"{obj.name}: lies on the target and its height is unknown (no depth): it cannot be swept off"
+        bottom = seen_bottom(obj)
+        if top - bottom > FLAT_MAX_M:
+            return None, (f"{obj.name}: lies on the target and is not flat (its seen surface spans "
+                          f"{(top - bottom) * 1000:.0f} mm): a sweep would pass through what is hidden under it")
+        floor = target.height_m + FINGER_MARGIN_M if np.isfinite(target.height_m) else -np.inf
+        tip_z = min(max(bottom, floor), top - LID_BITE_M)
+        if tip_z < floor:
             return None, (f"{obj.name}: lies on the target with no room above the target's top to push it off "
-                          f"(needs {2 * FINGER_MARGIN_M * 1000:.0f} mm above it)")
-        tip_z = target.height_m + FINGER_MARGIN_M
+                          f"(needs {(FINGER_MARGIN_M + LID_BITE_M) * 1000:.0f} mm above it)")
     clutter = _other_points(others)
     obstacles = obstacle_boxes(others, ctx)
+    transit = _transit_tip_z(obj, others)
     half_finger = g.finger.thickness  # closed: two fingers back to back along the push
     half_x, half_y = ctx.table_size_xy[0] / 2 - TABLE_MARGIN_M, ctx.table_size_xy[1] / 2 - TABLE_MARGIN_M
     why = f"{obj.name}: no push direction keeps it clear of the target and on the table"
@@ -300,16 +396,21 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
             continue
         if target is not None and not on_target and contains(target.footprint, end_xy).any():
             continue
+        sweep = _finger_sweep(start_xy, end_xy, d, half_finger + FINGER_MARGIN_M, g.finger.width / 2 + FINGER_MARGIN_M)
+        if target is not None and not on_target and polygon_distance(sweep, target.footprint) < TARGET_CLEARANCE_M:
+            why = f"{obj.name}: the fingers would pass within {TARGET_CLEARANCE_M * 1000:.0f} mm of the target"
+            continue
         T_start = gripper_down([start_xy[0], start_xy[1], tip_z], d, ctx)
         T_end = gripper_down([end_xy[0], end_xy[1], tip_z], d, ctx)
-        T_above = raised(T_start, cfg.approach_height_m + top)
-        ok, why_not = reachable([T_above, T_start, T_end, raised(T_end, cfg.approach_height_m)], ctx, obstacles)
+        T_above = raised(T_start, max(cfg.approach_height_m + top, transit) - tip_z)
+        T_retract = raised(T_end, max(cfg.approach_height_m, transit - tip_z))
+        ok, why_not = reachable([T_above, T_start, T_end, T_retract], ctx, obstacles, [False, True, True, True])
         if not ok:
             why = f"{obj.name}: push {why_not}"
             continue
         steps = [Step("gripper", "close", width_m=0.0), Step("move", "above start", T_above),
                  Step("move", "descend", T_start, linear=True), Step("move", "sweep", T_end, linear=True),
-                 Step("move", "retract", raised(T_end, cfg.approach_height_m), linear=True)]
+                 Step("move", "retract", T_retract, linear=True)]
         return ActionPlan("push", obj.name, steps, {"direction_xy": d.tolist(), "distance_m": distance,
                                                     "tip_z_m": tip_z}), ""
     return None, why
@@ -331,7 +432,7 @@ def plan_removal(obj, others, target, ctx: ActionContext, *, prefer: str = "gras
     order = ("grasp", "push") if prefer == "grasp" else ("push", "grasp")
     reasons = []
     for kind in order:
-        plan, why = plan_grasp(obj, others, ctx) if kind == "grasp" else plan_push(obj, others, target, ctx)
+        plan, why = plan_grasp(obj, others, ctx, target) if kind == "grasp" else plan_push(obj, others, target, ctx)
         if plan is not None:
             return plan, ""
         reasons.append(why)

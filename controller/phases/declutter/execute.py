@@ -4,7 +4,9 @@ Moves go to the UR5 through ``SafeArm`` (joint-space moves to checked IK
 solutions, linear moves for descents, sweeps and lifts); the gripper opens and
 closes. A grasp counts as held only when the jaws stop on something while closing
 (``CONTACT_CLOSING``); otherwise the jaws open again and the arm withdraws, and
-the next top view decides what to do. Nothing here moves an object itself.
+the next top view decides what to do. Jaws that stop wider than the object's seen
+width (plus ``JAW_WIDTH_TOLERANCE_M``) squeeze something else: they open at once and
+the arm withdraws straight up. Nothing here moves an object itself.
 """
 
 import time
@@ -23,6 +25,7 @@ MOVE_SPEED_SCALE = 0.5
 LINEAR_SPEED_SCALE = 0.2
 MOVE_TIMEOUT_S = 30.0
 WITHDRAW_M = 0.12
+JAW_WIDTH_TOLERANCE_M = 0.015  # jaws stopping this much wider than the object's seen width met something else
 
 
 @dataclass
@@ -37,10 +40,13 @@ class ActionRecord:
     wall_s: float = 0.0
     note: str = ""
     detail: dict = field(default_factory=dict)
+    target_shift_m: float | None = None  # the target's displacement seen in the next top view (m)
 
     def to_json(self) -> dict:
         return {"index": self.index, "kind": self.kind, "object": self.name, "held": self.held,
-                "steps": self.steps_done, "wall_s": round(self.wall_s, 3), "note": self.note, "plan": self.detail}
+                "steps": self.steps_done, "wall_s": round(self.wall_s, 3), "note": self.note, "plan": self.detail,
+                "target_shift_m": None if self.target_shift_m is None or not np.isfinite(self.target_shift_m)
+                else round(self.target_shift_m, 4)}
 
 
 def _move(devices: DeclutterDevices, T_world_gripper: np.ndarray, linear: bool) -> None:
@@ -59,8 +65,14 @@ def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRe
             status = devices.gripper.move(step.width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N)
             if plan.kind == "grasp" and step.label == "close":
                 record.held = status.object_detection == ObjectDetection.CONTACT_CLOSING
+                expected = plan.detail.get("width_m", np.inf) + JAW_WIDTH_TOLERANCE_M
                 if not record.held:
                     record.note = f"the jaws closed to {status.width_m * 1000:.1f} mm without stopping on the object"
+                elif status.width_m > expected:  # squeezing something wider: the target or a neighbour, not it
+                    record.held = False
+                    record.note = (f"the jaws stopped at {status.width_m * 1000:.1f} mm, wider than the object's "
+                                   f"{plan.detail['width_m'] * 1000:.1f} mm: something else is between them; released")
+                if not record.held:
                     devices.gripper.move(plan.steps[0].width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N)
                     if last_pose is not None:
                         withdraw = last_pose.copy()

@@ -4,7 +4,11 @@ Each round: take the top view, segment it, build the declutter graph, plan the
 fewest removals (``policy="graph"``) or the largest removable object first
 (``policy="largest_first"``, the baseline), check the first action that can be
 executed (grasp preferred, push when the grasp does not check out or already
-failed on that object), execute it, and look again. The round ends with an
+failed on that object), execute it, and look again. Each new view is also compared
+with the last one for the target's own displacement (``perception.target_motion``):
+a target seen to move more than ``target_motion_limit_m`` ends the phase held, since
+the scene no longer is what was planned on and a moved target needs the operator's
+eye. The round ends with an
 ``Outcome`` and a one-line reason, never a traceback; every file written on the
 way stays (docs/declutter.md).
 """
@@ -25,6 +29,7 @@ from core.polygons import intersection_area, polygon_area
 from core.transforms import invert, look_at
 from perception.declutter_graph import build_graph, graph_to_json, largest_first_removals, lying_on, plan_removals
 from perception.segmentation import Segmentation, segment_top_view
+from perception.target_motion import target_shift_m
 from perception.target_selector import TargetSelector, make_target_selector
 from perception.transparency import assess_transparency
 from planning.declutter_actions import ActionContext, plan_removal
@@ -127,6 +132,7 @@ class _Round:
         self.views = 0
         self.selector: TargetSelector | None = None
         self.checked: dict = {}
+        self.target_points: np.ndarray | None = None  # the target's points in the last view (world, m)
 
     def context(self) -> ActionContext:
         c = self.config
@@ -172,11 +178,26 @@ class _Round:
             reasons.append(why)
         raise _Ended(Outcome.CANNOT_REMOVE, "no blocking object can be grasped or pushed: " + "; ".join(reasons))
 
+    def check_target_motion(self, seg: Segmentation) -> None:
+        """Compare the target's points with the last view's; a shift over the limit ends the phase held."""
+        previous, self.target_points = self.target_points, seg.target.points
+        if previous is None or not self.history:
+            return
+        shift = target_shift_m(previous, seg.target.points)
+        record = self.history[-1][1]
+        record.target_shift_m = shift
+        limit = self.config.declutter.target_motion_limit_m
+        if np.isfinite(shift) and shift > limit:
+            raise _Ended(Outcome.HELD, f"the target moved {shift * 1000:.0f} mm during action {record.index} "
+                                       f"({record.kind} {record.name}), over declutter.target_motion_limit_m "
+                                       f"({limit * 1000:.0f} mm): the cell stops for the operator to check the scene")
+
     def step(self, index: int):
         frame, T_world_camera, mask, seg = observe(self.devices, self.config, self.selector)
         files.write_view(self.out, index, frame, seg, T_world_camera, self.devices.camera.intrinsics().K())
         self.views = index + 1
         _check_target(seg, mask, self.selector, first=index == 0)
+        self.check_target_motion(seg)
         graph = build_graph(seg.all_objects, self.config.declutter)
         order = self.order(graph)
         self.checked = self.check(seg, graph, order)
@@ -197,6 +218,8 @@ def run_declutter(devices: DeclutterDevices, config: CellConfig, out_dir, *, pol
         rnd.selector = selector or make_target_selector(config.declutter.target_selector, devices.target_mask_source)
         _declutter_loop(rnd, result)
     except _Ended as end:
+        if end.outcome is Outcome.HELD:
+            devices.hold()
         result.outcome, result.reason = end.outcome, end.reason
     except CellError as exc:  # safety stop, device fault, unusable perception: hold the cell
         devices.hold()

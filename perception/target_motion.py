@@ -1,0 +1,47 @@
+"""How far the target moved between two top views, from its seen points alone.
+
+Between declutter actions the target should stay put; what the camera sees of it
+only grows (occluders go away). So every point seen of it before should still lie
+on what is seen now: the previous points (world frame, m) are aligned onto the
+current ones by a translation-only point-to-point ICP (nearest neighbours, pairs
+over ``TRIM_M`` left out), and the
+shift is the larger of the translation found and the median distance left after it
+(a jump too large to align, e.g. a target carried away, leaves a large residual).
+Depth noise and the per-capture offset of the camera (a few mm) stay well under the
+1 cm that counts as disturbed.
+"""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+ICP_ITERATIONS = 80  # point-to-point: a flat top slides only by its edges' pull, so it takes a few dozen
+TRIM_M = 0.03  # pairs further apart than this (new occlusion, a neighbour's mixed pixels) do not pull
+MAX_POINTS = 4000  # subsample for speed; the estimate does not need every pixel
+
+
+def _subsample(points: np.ndarray, n: int) -> np.ndarray:
+    if len(points) <= n:
+        return points
+    return points[np.linspace(0, len(points) - 1, n).astype(int)]
+
+
+def target_shift_m(previous: np.ndarray, current: np.ndarray) -> float:
+    """The target's displacement (m) between two views, from its (N, 3) and (M, 3) world points; NaN when
+    either view has fewer than 3 points."""
+    previous, current = np.asarray(previous, float), np.asarray(current, float)
+    if len(previous) < 3 or len(current) < 3:
+        return float("nan")
+    src = _subsample(previous, MAX_POINTS)
+    tree = cKDTree(current)
+    t = np.zeros(3)
+    for _ in range(ICP_ITERATIONS):
+        d, i = tree.query(src + t)
+        near = d < TRIM_M
+        if np.count_nonzero(near) < 3:
+            break
+        step = np.mean(current[i[near]] - (src[near] + t), axis=0)
+        t += step
+        if np.linalg.norm(step) < 1e-5:
+            break
+    residual = float(np.median(tree.query(src + t)[0]))
+    return max(float(np.linalg.norm(t)), residual)
