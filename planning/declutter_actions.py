@@ -326,7 +326,7 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
         T_grasp = gripper_down([centre[0], centre[1], tip_z], c, ctx)
         T_pre = raised(T_grasp, max(cfg.approach_height_m + top, transit) - tip_z)
         # Lifted straight up until the object, which may reach down to the table, clears everything seen.
-        lift_tip_z = max(tip_z + LIFT_M, max_top + CARRY_CLEARANCE_M + tip_z)
+        lift_tip_z = max(tip_z + LIFT_M, max_top + CARRY_CLEARANCE_M + tip_z, transit)
         T_lift = raised(T_grasp, lift_tip_z - tip_z)
         drop_tip = [cfg.drop_zone_xy_m[0], cfg.drop_zone_xy_m[1], lift_tip_z]
         T_drop = gripper_down(drop_tip, c, ctx)

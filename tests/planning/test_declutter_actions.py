@@ -70,3 +70,70 @@ def test_a_lid_on_the_target_is_pushed_off_above_it(ctx):
     assert plan.detail["tip_z_m"] > 0.10  # the fingers pass over the target's top
     thin = box("thin", (0.0, 0.0), (0.16, 0.16), 0.102)
     assert plan_removal(thin, [target], target, ctx)[0] is None  # no room above the target, too wide to grasp
+
+
+def covering(obj, bottom_m):
+    """``obj`` seen covering the target, the lowest of its seen surface at ``bottom_m``."""
+    obj.covers_target, obj.bottom_m = True, bottom_m
+    return obj
+
+
+def test_a_thin_lid_on_a_hidden_target_is_not_grasped_below_its_own_bottom(ctx):
+    # The lid (6 mm, top at 0.265 m) covers the target, of which only a low sliver (0.18 m) is seen: the
+    # target's top is hidden just under the lid. A grasp 25 mm below the lid's top closed on the target and
+    # carried it away (bench seed 4, before the fix): the fingertips must stay above the lid's seen bottom.
+    target = box("target", (0.0, -0.045), (0.02, 0.01), 0.18)
+    lid_ = covering(box("lid", (0.0, 0.0), (0.07, 0.11), 0.265), bottom_m=0.261)
+    plan, why = plan_removal(lid_, [target], target, ctx)
+    assert plan is not None, why
+    assert plan.detail["tip_z_m"] >= 0.261 - 1e-9
+    assert plan_grasp(lid_, [target], ctx, target)[0] is None  # too thin to hold above its own bottom
+
+
+def test_a_sweep_off_the_target_passes_under_the_lid_not_through_the_targets_hidden_top(ctx):
+    # The target's seen top (a sliver, 0.15 m) is far below its true top under the lid: sweeping 4 mm over
+    # the seen top would drive the fingers into the target. The sweep goes just under the lid's seen surface.
+    target = box("target", (0.0, -0.05), (0.02, 0.01), 0.15)
+    lid_ = covering(box("lid", (0.0, 0.0), (0.16, 0.16), 0.233), bottom_m=0.229)
+    plan, why = plan_push(lid_, [target], target, ctx)
+    assert plan is not None, why
+    assert 0.229 - 1e-9 <= plan.detail["tip_z_m"] <= 0.233 - 0.002 + 1e-9
+
+
+def test_an_object_on_the_target_that_is_not_flat_is_not_swept_over_it(ctx):
+    target = box("target", (0.0, 0.0), (0.06, 0.06), 0.10)
+    slab = covering(box("slab", (0.0, 0.03), (0.16, 0.08), 0.16), bottom_m=0.05)  # a slab leaning over it
+    plan, why = plan_push(slab, [target], target, ctx)
+    assert plan is None and "not flat" in why
+
+
+def test_the_fingers_own_sweep_keeps_clear_of_the_target(ctx):
+    # A narrow bar beside the target: the bar's own path may keep 10 mm from the target while the 32 mm
+    # wide fingers behind it would graze the target.
+    target = box("target", (0.0, 0.0), (0.06, 0.06), 0.10)
+    bar = box("bar", (0.0, 0.055), (0.05, 0.01), 0.06)
+    plan, why = plan_push(bar, [target], target, ctx)
+    if plan is None:
+        return  # refusing is safe; what must never happen is a plan whose fingers pass the target
+    g = ctx.gripper
+    d = np.array(plan.detail["direction_xy"])
+    sweep = plan.steps[2].T_world_gripper[:2, 3], plan.steps[3].T_world_gripper[:2, 3]
+    x = np.array([-d[1], d[0]])
+    corners = [c + a * d * g.finger.thickness + b * x * g.finger.width / 2 for c in sweep for a in (-1, 1)
+               for b in (-1, 1)]
+    assert polygon_distance(convex_footprint(np.array(corners)), target.footprint) >= 0.01 - 1e-6
+
+
+def test_joint_moves_start_and_end_above_the_tallest_object_seen(ctx):
+    # A low box beside a 0.29 m bottle: the old plans came down from 0.12 m above the box in joint space, with
+    # the fingers' path through whatever stood between (bench seed 4: the fingers knocked the target over).
+    low = box("low", (0.12, 0.0), (0.04, 0.06), 0.06)
+    tall = box("tall", (0.12, 0.15), (0.06, 0.06), 0.29)
+    tip = lambda T: T[2, 3] - ctx.tip_offset_m  # noqa: E731 - fingers point down
+    grasp, why = plan_grasp(low, [tall], ctx)
+    assert grasp is not None, why
+    joint_moves = [s for s in grasp.steps if s.kind == "move" and not s.linear]
+    assert joint_moves and all(tip(s.T_world_gripper) >= 0.29 + 0.05 - 1e-9 for s in joint_moves)
+    push, why = plan_push(box("wide", (0.13, -0.02), (0.15, 0.16), 0.05), [tall], None, ctx)
+    assert push is not None, why
+    assert tip(push.steps[1].T_world_gripper) >= 0.29 + 0.05 - 1e-9 and tip(push.steps[-1].T_world_gripper) >= 0.34 - 1e-9
