@@ -31,8 +31,9 @@ from perception.cloud import _normalised, depth_to_cloud
 from perception.transparency import surface_patches
 from core.polygons import convex_footprint
 
-TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, see _seen_heights)
+TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, _smoothed_heights)
 BOTTOM_PERCENTILE = 5.0  # the lowest of its seen surface, as robustly (what lies under it is lower still)
+FLAT_BAND_M = 0.003  # a flat top's points lie within this of its level (depth noise at the top view's range)
 OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
 OCCLUSION_MIN_PX = 3
 TABLE_TINT_TOLERANCE = 0.5  # of colour_tolerance: a transparent object's tint over the table
@@ -75,6 +76,8 @@ class ObjectObservation:
     has_depth: bool = True
     covers_target: bool = False  # borders the target's mask in the image and is nearer the camera there
     bottom_m: float = float("nan")  # lowest of its seen surface above the table (m): anything it lies on is lower
+    level_m: float = float("nan")  # the level most of its seen surface lies at, above the table (m)
+    flat_share: float = 0.0  # share of its points within FLAT_BAND_M of level_m: near 1 for a flat top
 
 
 @dataclass
@@ -153,9 +156,12 @@ def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlan
              has_depth: bool = True, height_m: float | None = None) -> ObjectObservation:
     """An observation from an object's world points: footprint, upright oriented box, height."""
     if height_m is None:
-        height, bottom = _seen_heights(plane.height(points), pixels)
+        smooth = _smoothed_heights(plane.height(points), pixels)
+        height, bottom = (float(v) for v in np.percentile(smooth, [TOP_PERCENTILE, BOTTOM_PERCENTILE]))
+        level, share = flat_level(smooth)
     else:
-        height, bottom = height_m, height_m
+        height = level = bottom = height_m
+        share = 0.0
     footprint = convex_footprint(points[:, :2])
     yaw, centre_xy, half_xy = min_area_rectangle(footprint)
     c, s = np.cos(yaw), np.sin(yaw)
@@ -164,13 +170,26 @@ def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlan
     return ObjectObservation(name, is_target, points, pixels, points.mean(axis=0),
                              np.array([centre_xy[0], centre_xy[1], top / 2]), axes,
                              np.array([half_xy[0], half_xy[1], top / 2]), height, footprint, has_depth,
-                             bottom_m=bottom)
+                             bottom_m=bottom, level_m=level, flat_share=share)
 
 
-def _seen_heights(heights: np.ndarray, pixels: np.ndarray) -> tuple[float, float]:
-    """(top, bottom): TOP_PERCENTILE and BOTTOM_PERCENTILE of the heights (m) after a median over each
-    pixel's 3x3 neighbours in the object (pixel grid of any stride): the median keeps a rim a few pixels
-    wide but not single noisy returns."""
+def flat_level(heights: np.ndarray, band_m: float = FLAT_BAND_M) -> tuple[float, float]:
+    """(level, share): the height (m) with the most points within ``band_m`` of it (the mean of those points)
+    and their share of all. A flat top is one level with a share near 1, even where a specular patch
+    reads a few cm deeper; a tilted or rounded surface spreads over many."""
+    h = np.sort(np.asarray(heights, float))
+    if not len(h):
+        return float("nan"), 0.0
+    end = np.searchsorted(h, h + 2 * band_m, side="right")
+    best = int(np.argmax(end - np.arange(len(h))))
+    inliers = h[best:end[best]]
+    return float(inliers.mean()), len(inliers) / len(h)
+
+
+def _smoothed_heights(heights: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    """The heights (m) after a median over each pixel's 3x3 neighbours in the object (pixel grid of any
+    stride): the median keeps a rim a few pixels wide but not single noisy returns; an object's top is
+    their TOP_PERCENTILE, the lowest of its seen surface their BOTTOM_PERCENTILE."""
     rows = np.unique(pixels[:, 0])
     step = int(np.diff(rows).min()) if len(rows) > 1 else 1
     grid = (pixels - pixels.min(axis=0)) // step
@@ -179,8 +198,7 @@ def _seen_heights(heights: np.ndarray, pixels: np.ndarray) -> tuple[float, float
     h, w = image.shape
     stack = [image[1 + dr:h - 1 + dr, 1 + dc:w - 1 + dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
     smooth = np.nanmedian(np.stack(stack)[:, grid[:, 0], grid[:, 1]], axis=0)
-    top, bottom = np.percentile(smooth, [TOP_PERCENTILE, BOTTOM_PERCENTILE])
-    return float(top), float(bottom)
+    return smooth
 
 
 def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:

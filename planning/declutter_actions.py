@@ -37,6 +37,7 @@ from core.polygons import contains, convex_footprint, intersection_area, polygon
 from core.transforms import invert, make_T
 from planning.collision import Box, table_box
 from planning.kinematics import RobotModel
+from perception.segmentation import flat_level
 from planning.touches import _body_clear
 
 GRASP_TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 90.0)
@@ -51,8 +52,8 @@ LIFT_M = 0.15  # a grasped object is lifted at least this far above its grasp
 CARRY_CLEARANCE_M = 0.01  # a carried object's lowest possible point passes this far above the tallest object seen
 TRANSIT_CLEARANCE_M = 0.05  # joint-space moves start and end with the fingertips this far above every object seen
 JOINT_PATH_SAMPLES = 16  # a joint-space move is checked at this many configurations along it
-LID_BITE_M = 0.002  # sweeping an object off the target, the fingertips are at least this far below its seen top
-FLAT_MAX_M = 0.012  # an object on the target is swept off only when its seen surface spans at most this height
+LID_BITE_M = 0.003  # sweeping a flat object off the target, the fingertips are this far below its seen level
+FLAT_MIN_SHARE = 0.6  # an object on the target is swept off only when this share of its seen points lies at one level
 MIN_GRIP_M = 0.012  # a grasp made shallower to keep the gripper body clear still holds this much of the object
 # The envelope's tool box over the fingers' whole stroke (config/safety_limits.py): against the scene's
 # objects the fingers are checked where they really go (``_points_in_finger``), not over the stroke.
@@ -202,22 +203,36 @@ def seen_bottom(obj) -> float:
     return float(obj.points[:, 2].min()) if len(obj.points) else 0.0
 
 
-def support_floor(obj, others, target, cfg: DeclutterConfig) -> float | None:
-    """Lowest fingertip height (m) that stays clear of what ``obj`` lies on, or None when it lies on nothing.
+def seen_level(obj) -> tuple[float, float]:
+    """(level m, share): the level most of the object's seen surface lies at and the share of its points
+    there (``level_m``/``flat_share`` from the segmentation, else from its points' heights)."""
+    level = getattr(obj, "level_m", float("nan"))
+    if np.isfinite(level):
+        return float(level), float(getattr(obj, "flat_share", 0.0))
+    return flat_level(obj.points[:, 2])
+
+
+def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, bool, float] | None:
+    """(lowest fingertip height m, pinch, base m) that stays clear of what ``obj`` lies on, or None when it
+    lies on nothing; ``base`` is the highest seen top of what it lies on (0 when none is seen).
 
     ``obj`` lies on another object when their footprints share ``min_overlap_area_m2`` and its top is
     ``overlap_height_margin_m`` higher (the graph's overlap rule), or when it is seen covering the target.
-    What it lies on is hidden under it, so the fingertips stay above its own seen bottom as well as above
-    the seen tops of what it lies on (plus a finger margin)."""
+    What it lies on is hidden under it, so the fingertips stay above the seen tops of what it lies on (plus
+    a finger margin) and above its own seen bottom; a flat object (a lid: ``FLAT_MIN_SHARE`` of its seen
+    surface at one level) is pinched by its edge, ``LID_BITE_M`` under its level (``pinch`` True)."""
     under = [o for o in others if np.isfinite(o.height_m) and o.height_m + cfg.overlap_height_margin_m < obj.height_m
              and intersection_area(obj.footprint, o.footprint) >= cfg.min_overlap_area_m2]
     covers = target is not None and getattr(obj, "covers_target", False)
     if not under and not covers:
         return None
-    tops = [o.height_m + FINGER_MARGIN_M for o in under]
+    tops = [o.height_m for o in under]
     if covers and np.isfinite(target.height_m):
-        tops.append(target.height_m + FINGER_MARGIN_M)
-    return max([seen_bottom(obj), *tops])
+        tops.append(target.height_m)
+    level, share = seen_level(obj)
+    flat = share >= FLAT_MIN_SHARE
+    own = level - LID_BITE_M if flat else seen_bottom(obj)
+    return max([own, *(t + FINGER_MARGIN_M for t in tops)]), flat, max(tops, default=0.0)
 
 
 def _finger_sweep(start_xy, end_xy, d, half_along, half_across) -> np.ndarray:
@@ -296,11 +311,17 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
         return None, f"{obj.name}: its height is unknown (no depth), a grasp cannot be placed"
     top = obj.height_m
     nominal_tip_z = max(top - min(cfg.grasp_depth_m, 0.7 * top), MIN_TIP_Z_M)
-    floor = support_floor(obj, others, target, cfg)
-    if floor is not None and floor > top - min(MIN_GRIP_M, 0.7 * top):
-        return None, (f"{obj.name}: lies on another object and shows only {max(top - floor, 0) * 1000:.0f} mm of its "
-                      f"own side above it: too thin to grasp without the fingers reaching what is under it")
-    nominal_tip_z = max(nominal_tip_z, floor or 0.0)
+    highest_tip_z = top - min(MIN_GRIP_M, 0.7 * top)
+    lying = support_floor(obj, others, target, cfg)
+    base_z = 0.0  # what the object stands on: a carried object reaches at most this far below its grasp
+    if lying is not None:
+        floor, pinch, base_z = lying
+        if pinch:  # a flat object on another: its edge pinched, never lower, never higher
+            highest_tip_z = seen_level(obj)[0] - LID_BITE_M
+        if floor > highest_tip_z + 1e-9:
+            return None, (f"{obj.name}: lies on another object and shows too little of its own side above it "
+                          f"({max(top - floor, 0) * 1000:.0f} mm) to grasp without the fingers reaching what is under it")
+        nominal_tip_z = floor
     transit = _transit_tip_z(obj, others)
     max_top = transit - TRANSIT_CLEARANCE_M
     clutter = _other_points(others)
@@ -310,7 +331,7 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
         open_w = min(g.stroke_m, width + cfg.grasp_margin_m)
         x = np.array([-c[1], c[0]])
         tip_z = max(nominal_tip_z, _body_clear_tip_z(centre, c, others, ctx))
-        if tip_z > top - min(MIN_GRIP_M, 0.7 * top):
+        if tip_z > highest_tip_z + 1e-9:
             why = (f"{obj.name}: the gripper body clears its neighbours only with the fingertips at "
                    f"{tip_z * 1000:.0f} mm, too shallow on a {top * 1000:.0f} mm object")
             continue
@@ -325,8 +346,8 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
             continue
         T_grasp = gripper_down([centre[0], centre[1], tip_z], c, ctx)
         T_pre = raised(T_grasp, max(cfg.approach_height_m + top, transit) - tip_z)
-        # Lifted straight up until the object, which may reach down to the table, clears everything seen.
-        lift_tip_z = max(tip_z + LIFT_M, max_top + CARRY_CLEARANCE_M + tip_z, transit)
+        # Lifted straight up until the object, which may reach down to what it stood on, clears everything seen.
+        lift_tip_z = max(tip_z + LIFT_M, max_top + CARRY_CLEARANCE_M + tip_z - base_z, transit)
         T_lift = raised(T_grasp, lift_tip_z - tip_z)
         drop_tip = [cfg.drop_zone_xy_m[0], cfg.drop_zone_xy_m[1], lift_tip_z]
         T_drop = gripper_down(drop_tip, c, ctx)
@@ -359,12 +380,12 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
     if on_target:  # it lies on the target: sweep it off under its own seen surface, above the target's top
         if not np.isfinite(obj.height_m):
             return None, f"{obj.name}: lies on the target and its height is unknown (no depth): it cannot be swept off"
-        bottom = seen_bottom(obj)
-        if top - bottom > FLAT_MAX_M:
-            return None, (f"{obj.name}: lies on the target and is not flat (its seen surface spans "
-                          f"{(top - bottom) * 1000:.0f} mm): a sweep would pass through what is hidden under it")
+        level, share = seen_level(obj)
+        if share < FLAT_MIN_SHARE:
+            return None, (f"{obj.name}: lies on the target and is not flat (only {share:.0%} of its seen surface "
+                          f"at one level): a sweep would pass through what is hidden under it")
         floor = target.height_m + FINGER_MARGIN_M if np.isfinite(target.height_m) else -np.inf
-        tip_z = min(max(bottom, floor), top - LID_BITE_M)
+        tip_z = level - LID_BITE_M  # into its side, above its hidden underside for 4 mm and more
         if tip_z < floor:
             return None, (f"{obj.name}: lies on the target with no room above the target's top to push it off "
                           f"(needs {(FINGER_MARGIN_M + LID_BITE_M) * 1000:.0f} mm above it)")
@@ -379,8 +400,10 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
         back = float(np.min((fp - centre) @ d))
         start_xy = centre + d * (back - half_finger - PUSH_STANDOFF_M)
         distance = cfg.push_distance_m
-        if on_target:  # far enough that it comes off the target's far side
-            distance = max(distance, float(np.max(target.footprint @ d) - np.min(fp @ d)) + 2 * TARGET_CLEARANCE_M)
+        if on_target:  # off the target's far side and beyond its own (the hidden target lies under it) with
+            # the finger clearance to spare, so no proximity edge is left
+            far = max(float(np.max(target.footprint @ d)), float(np.max(fp @ d)))
+            distance = max(distance, far - float(np.min(fp @ d)) + cfg.finger_clearance_m + TARGET_CLEARANCE_M)
         end_xy = start_xy + d * (distance + PUSH_STANDOFF_M)
         moved = fp + d * distance
         swept = convex_footprint(np.vstack([fp, moved]))

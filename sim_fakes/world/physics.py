@@ -9,13 +9,16 @@ Everything is quasi-static (no velocities, no dynamics), documented in docs/simu
 - sliding translates it along the horizontal push direction; tipping rotates it about
   the far bottom edge, and once its centre passes over that edge it falls on its side;
 - objects resting or leaning on an object that moves (or is lifted) fall to the
-  table and lie at their lowest resting orientation where they were.
+  table and lie at their lowest resting orientation where they were;
+- an object resting on another and pushed until its centre is no longer over that
+  object's footprint falls to the table the same way (it does not float on).
 Pushed objects are not checked against each other (a pushed object may overlap its
 neighbour); pushes are small in every phase the cell runs.
 """
 
 import numpy as np
 
+from core.polygons import contains, convex_footprint
 from core.transforms import apply, make_T
 from sim_fakes.world.mesh_builders import shape_volume
 from sim_fakes.world.world import SimObject, World
@@ -67,6 +70,21 @@ def release_dependents(world: World, moved: SimObject) -> list[str]:
     return fallen
 
 
+def drop_if_unsupported(world: World, obj: SimObject) -> bool:
+    """An object ``resting_on`` another whose centre (of its vertices' xy extent) has left that object's
+    footprint falls to the table; True when it fell."""
+    kind, _, on = obj.relation.partition(":")
+    if kind != "resting_on":
+        return False
+    verts = _world_vertices(obj)
+    centre = 0.5 * (verts[:, :2].min(axis=0) + verts[:, :2].max(axis=0))
+    if contains(convex_footprint(_world_vertices(world.object(on))[:, :2]), centre[None]).any():
+        return False
+    obj.relation = f"fallen_from:{on}"
+    drop_to_table(world, obj)
+    return True
+
+
 def push(world: World, obj: SimObject, direction: np.ndarray, depth_m: float, force_n: float, contact_z_m: float,
          *, friction: float, density: float) -> float:
     """Resolve a contact pressing ``obj`` along ``direction`` (world, unit) by ``depth_m`` with ``force_n``.
@@ -104,6 +122,7 @@ def push(world: World, obj: SimObject, direction: np.ndarray, depth_m: float, fo
     else:
         T[:3, 3] += horizontal * move
         world.set_pose(obj.name, T)
+        drop_if_unsupported(world, obj)
     release_dependents(world, obj)
     return threshold
 

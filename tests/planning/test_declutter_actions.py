@@ -85,9 +85,14 @@ def test_a_thin_lid_on_a_hidden_target_is_not_grasped_below_its_own_bottom(ctx):
     target = box("target", (0.0, -0.045), (0.02, 0.01), 0.18)
     lid_ = covering(box("lid", (0.0, 0.0), (0.07, 0.11), 0.265), bottom_m=0.261)
     plan, why = plan_removal(lid_, [target], target, ctx)
-    assert plan is not None, why
-    assert plan.detail["tip_z_m"] >= 0.261 - 1e-9
-    assert plan_grasp(lid_, [target], ctx, target)[0] is None  # too thin to hold above its own bottom
+    assert plan is not None and plan.kind == "grasp", why
+    assert 0.261 - 1e-9 <= plan.detail["tip_z_m"] <= 0.265 - 0.003 + 1e-9  # its edge pinched, above its bottom
+    lift = next(s for s in plan.steps if s.label == "lift").T_world_gripper
+    np.testing.assert_allclose(lift[:2, 3], plan.steps[2].T_world_gripper[:2, 3])  # lifted straight up
+    tilted = covering(box("tilted", (0.0, 0.0), (0.07, 0.11), 0.265), bottom_m=0.20)
+    tilted.points[:, 2] = 0.20 + (tilted.points[:, 1] + 0.055) / 0.11 * 0.065  # a seen face sloping 65 mm
+    grasp, why = plan_grasp(tilted, [target], ctx, target)
+    assert grasp is None or grasp.detail["tip_z_m"] >= 0.20 - 1e-9
 
 
 def test_a_sweep_off_the_target_passes_under_the_lid_not_through_the_targets_hidden_top(ctx):
@@ -103,6 +108,7 @@ def test_a_sweep_off_the_target_passes_under_the_lid_not_through_the_targets_hid
 def test_an_object_on_the_target_that_is_not_flat_is_not_swept_over_it(ctx):
     target = box("target", (0.0, 0.0), (0.06, 0.06), 0.10)
     slab = covering(box("slab", (0.0, 0.03), (0.16, 0.08), 0.16), bottom_m=0.05)  # a slab leaning over it
+    slab.points[:, 2] = 0.05 + (slab.points[:, 1] - slab.points[:, 1].min()) / 0.08 * 0.11  # its seen face slopes
     plan, why = plan_push(slab, [target], target, ctx)
     assert plan is None and "not flat" in why
 

@@ -116,3 +116,27 @@ def test_the_panda_stops_with_a_reflex_on_contact(sim_config):
             cell.panda.move_pose(T_base_world @ T_low @ np.linalg.inv(cell.truth.T_flange_camera), linear=True)
         assert cell.panda.safety_state() == SafetyState.PROTECTIVE_STOP
         assert cell.T_world_camera()[2, 3] > 0.0
+
+
+def test_a_plate_pushed_off_its_pedestal_falls_to_the_table(sim_config):
+    """A 6 mm plate lying on a pedestal, swept at mid-thickness until its centre passes the pedestal's edge:
+    it falls to the table (before, a pushed object kept its height and floated beside its support)."""
+    from core.transforms import make_T
+    from sim_fakes.world import SimObject, make_shape
+
+    pedestal = box_object("pedestal", (0.04, 0.04, 0.10), (0.10, -0.12))
+    plate_shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.08, size_y=0.08, size_z=0.006)
+    plate = SimObject("plate", "clutter", plate_shape, "opaque", np.ones(3), make_T(np.eye(3), [0.10, -0.12, 0.1005]),
+                      relation="resting_on:pedestal")
+    with bare_cell(sim_config, [pedestal, plate]) as cell:
+        cell.gripper.activate()
+        cell.gripper.move(0.0, 0.1, 20.0)
+        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.20), 0.15))
+        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.20), 0.1035), linear=True)
+        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.05), 0.1035), linear=True)
+        assert cell.ur5.safety_state() == SafetyState.NORMAL
+        fallen = cell.world.object("plate")
+        lo, hi = fallen.world_bounds()
+        assert abs(lo[2]) < 1e-6 and hi[2] < 0.01 and fallen.relation == "fallen_from:pedestal"
+        assert fallen.T_world_object[1, 3] > -0.10  # it went the way it was pushed before it fell
+        np.testing.assert_array_equal(cell.world.object("pedestal").T_world_object[:3, 3], [0.10, -0.12, 0.0])
