@@ -152,3 +152,50 @@ def test_cli_writes_graph_plan_and_after_views(tmp_path, capsys):
     result = json.loads((out / "result.json").read_text())
     assert len(list(out.glob("after_*.png"))) == len(result["actions"])
     assert cell_main(["declutter", "--out", str(out)]) == 1  # without --sim: refused with the reason
+
+
+def test_jaws_stopping_wider_than_the_object_release_it_and_report_no_hold(tmp_path):
+    """The jaws stop on something wider than the object planned for (bench seed 4 before the fix: they
+    closed on the target under a lid and carried it away): they open at once and nothing is carried."""
+    config = sim_config()
+    cell = cell_with(config, target_box(), box_object("a", (0.04, 0.05, 0.06), (0.065, 0.0)))
+    with cell:
+        devices, plan = plan_first(cell, config, "grasp")
+        plan.detail["width_m"] = 0.015  # as if a 15 mm object were expected between the jaws
+        before = cell.world.object("a").T_world_object.copy()
+        record = execute(plan, devices, 1)
+        after = cell.world.object("a").T_world_object
+    assert record.held is False and "wider" in record.note and record.steps_done[-1] == "withdraw"
+    assert np.linalg.norm(after[:3, 3] - before[:3, 3]) < 0.005 and cell.gripper.held is None
+
+
+def test_a_target_moved_by_an_action_holds_the_phase_with_the_reason(tmp_path, monkeypatch):
+    """An action that moves the target (here: the world moves it 3 cm while a push runs) is seen in the
+    next top view; the phase ends held and says which action and by how much."""
+    import controller.phases.declutter.run as run_module
+
+    config = sim_config()
+    cell = cell_with(config, target_box(), box_object("a", (0.04, 0.04, 0.06), (0.065, 0.0)))
+    real_execute = run_module.execute
+
+    def execute_and_knock(plan, devices, index):
+        record = real_execute(plan, devices, index)
+        T = cell.world.target.T_world_object.copy()
+        T[0, 3] -= 0.03
+        cell.world.set_pose("target", T)
+        return record
+
+    monkeypatch.setattr(run_module, "execute", execute_and_knock)
+    with cell:
+        result = run_declutter(sim_devices(cell, config), config, tmp_path / "run")
+    assert result.outcome is Outcome.HELD and "target moved" in result.reason and "action 1" in result.reason
+    assert result.outcome.operator_action == "abort" and len(result.actions) == 1
+    assert 0.02 < result_file(result)["actions"][0]["target_shift_m"] < 0.04
+
+
+def test_an_undisturbed_target_reads_under_the_limit_between_views(tmp_path):
+    objs = [target_box(), box_object("a", (0.04, 0.04, 0.06), (0.065, 0.0))]
+    result, _ = run(tmp_path, *objs)
+    assert result.outcome is Outcome.FREED and result.actions, result.reason
+    shifts = [a["target_shift_m"] for a in result_file(result)["actions"]]
+    assert all(s is not None and s < 0.005 for s in shifts)

@@ -1,0 +1,36 @@
+"""The target's displacement between two top views, from its seen points."""
+
+import numpy as np
+import pytest
+
+from perception.target_motion import target_shift_m
+
+
+def box_points(centre=(0.0, 0.0), n=50):
+    """A 6 cm box's top and one side as a top view sees them (world, m)."""
+    g = np.linspace(-0.03, 0.03, n)
+    x, y = np.meshgrid(g, g)
+    top = np.column_stack([x.ravel() + centre[0], y.ravel() + centre[1], np.full(x.size, 0.10)])
+    xs, zs = np.meshgrid(g, np.linspace(0.06, 0.10, 12))
+    side = np.column_stack([xs.ravel() + centre[0], np.full(xs.size, -0.03 + centre[1]), zs.ravel()])
+    return np.vstack([top, side])
+
+
+@pytest.mark.parametrize("shift", [0.015, 0.03, 0.08])
+def test_a_moved_target_reads_its_shift(shift):
+    rng = np.random.default_rng(1)
+    before = box_points() + rng.normal(0, 0.002, (len(box_points()), 3))
+    after = box_points((shift, 0.0)) + rng.normal(0, 0.002, (len(box_points()), 3))
+    assert target_shift_m(before, after) == pytest.approx(shift, rel=0.25)
+
+
+def test_noise_and_a_newly_uncovered_part_read_as_still():
+    rng = np.random.default_rng(2)
+    before = box_points()[::2] + rng.normal(0, 0.002, (len(box_points()[::2]), 3))
+    after = np.vstack([box_points(), box_points((0.0, 0.06))]) + rng.normal(0, 0.002, (2 * len(box_points()), 3))
+    assert target_shift_m(before, after) < 0.004
+
+
+def test_a_target_carried_away_reads_large_and_too_few_points_read_nan():
+    assert target_shift_m(box_points(), box_points((0.45, -0.2))) > 0.3
+    assert np.isnan(target_shift_m(box_points()[:2], box_points()))
