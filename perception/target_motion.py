@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 ICP_ITERATIONS = 80  # point-to-point: a flat top slides only by its edges' pull, so it takes a few dozen
 TRIM_M = 0.03  # pairs further apart than this (new occlusion, a neighbour's mixed pixels) do not pull
 MAX_POINTS = 4000  # subsample for speed; the estimate does not need every pixel
+MIN_POINTS = 50  # fewer seen points (a sliver beside a lid, a specular target's scattered returns) judge nothing
 
 
 def _subsample(points: np.ndarray, n: int) -> np.ndarray:
@@ -27,9 +28,9 @@ def _subsample(points: np.ndarray, n: int) -> np.ndarray:
 
 def target_shift_m(previous: np.ndarray, current: np.ndarray) -> float:
     """The target's displacement (m) between two views, from its (N, 3) and (M, 3) world points; NaN when
-    either view has fewer than 3 points."""
+    either view has fewer than ``MIN_POINTS`` points."""
     previous, current = np.asarray(previous, float), np.asarray(current, float)
-    if len(previous) < 3 or len(current) < 3:
+    if len(previous) < MIN_POINTS or len(current) < MIN_POINTS:
         return float("nan")
     src = _subsample(previous, MAX_POINTS)
     tree = cKDTree(current)

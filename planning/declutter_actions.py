@@ -235,6 +235,16 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
     return max([own, *(t + FINGER_MARGIN_M for t in tops)]), flat, max(tops, default=0.0)
 
 
+def _unknown_height(others) -> list[np.ndarray]:
+    """Footprints of the objects whose height is unknown (no depth: glass): a finger may come down
+    nowhere over them, however high they stand."""
+    return [np.asarray(o.footprint) for o in others if not np.isfinite(o.height_m) and len(o.footprint) >= 3]
+
+
+def _over_unknown(region: np.ndarray, unknown: list[np.ndarray]) -> bool:
+    return any(polygon_distance(region, fp) < FINGER_MARGIN_M for fp in unknown)
+
+
 def _finger_sweep(start_xy, end_xy, d, half_along, half_across) -> np.ndarray:
     """Convex polygon (world xy) the closed fingers cover from ``start_xy`` to ``end_xy`` (push along ``d``)."""
     x = np.array([-d[1], d[0]])
@@ -324,6 +334,7 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
         nominal_tip_z = floor
     transit = _transit_tip_z(obj, others)
     max_top = transit - TRANSIT_CLEARANCE_M
+    unknown = _unknown_height(others)
     clutter = _other_points(others)
     obstacles = obstacle_boxes(others, ctx)
     why = f"{obj.name}: wider than the {cfg.grasp_max_width_m * 1000:.0f} mm grasp limit along every axis tried"
@@ -340,6 +351,9 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
             finger_xy = centre + side * c * (open_w / 2 + g.finger.thickness / 2)
             if _points_in_finger(clutter, finger_xy, x, c, g.finger.width / 2 + FINGER_MARGIN_M,
                                  g.finger.thickness / 2 + FINGER_MARGIN_M, tip_z - FINGER_MARGIN_M):
+                blocked = True
+            if _over_unknown(_finger_sweep(finger_xy, finger_xy, c, g.finger.thickness / 2, g.finger.width / 2),
+                             unknown):
                 blocked = True
         if blocked:
             why = f"{obj.name}: a neighbour stands where a finger must go down"
@@ -416,6 +430,10 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
         if _points_in_finger(clutter, start_xy, x, d, g.finger.width / 2 + FINGER_MARGIN_M,
                              half_finger + FINGER_MARGIN_M, tip_z - FINGER_MARGIN_M):
             why = f"{obj.name}: a neighbour stands where the fingers must come down behind it"
+            continue
+        beside = [o for o in others if not (on_target and o is target)]
+        if _over_unknown(_finger_sweep(start_xy, end_xy, d, half_finger, g.finger.width / 2), _unknown_height(beside)):
+            why = f"{obj.name}: the fingers would pass over an object of unknown height (no depth)"
             continue
         if target is not None and not on_target and contains(target.footprint, end_xy).any():
             continue

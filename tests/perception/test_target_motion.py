@@ -33,4 +33,4 @@ def test_noise_and_a_newly_uncovered_part_read_as_still():
 
 def test_a_target_carried_away_reads_large_and_too_few_points_read_nan():
     assert target_shift_m(box_points(), box_points((0.45, -0.2))) > 0.3
-    assert np.isnan(target_shift_m(box_points()[:2], box_points()))
+    assert np.isnan(target_shift_m(box_points()[:20], box_points()))  # a sliver judges nothing

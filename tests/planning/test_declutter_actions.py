@@ -143,3 +143,20 @@ def test_joint_moves_start_and_end_above_the_tallest_object_seen(ctx):
     push, why = plan_push(box("wide", (0.13, -0.02), (0.15, 0.16), 0.05), [tall], None, ctx)
     assert push is not None, why
     assert tip(push.steps[1].T_world_gripper) >= 0.29 + 0.05 - 1e-9 and tip(push.steps[-1].T_world_gripper) >= 0.34 - 1e-9
+
+
+def test_no_finger_comes_down_over_an_object_of_unknown_height(ctx):
+    # A glass target (no depth: placed from its mask on the table, height unknown) right where a finger of
+    # the only fitting grasp would go down: before, its table-level points let the finger land on its top.
+    obj = box("b", (0.10, 0.0), (0.04, 0.09), 0.08)
+    glass = box("target", (0.10 + 0.045, 0.0), (0.02, 0.02), 0.0)
+    glass.height_m = float("nan")
+    plan, why = plan_grasp(obj, [glass], ctx, glass)
+    if plan is not None:
+        c = np.array(plan.detail["closing_axis_xy"])
+        assert abs(c[0]) < 0.5  # it closes along y, its fingers away from the glass
+    plan, why = plan_push(obj, [glass], None, ctx)
+    if plan is not None:
+        start = plan.steps[2].T_world_gripper[:2, 3]
+        assert polygon_distance(convex_footprint(start[None] + 0.03 * np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]])),
+                                glass.footprint) > 0

@@ -29,7 +29,7 @@ from core.polygons import intersection_area, polygon_area
 from core.transforms import invert, look_at
 from perception.declutter_graph import build_graph, graph_to_json, largest_first_removals, lying_on, plan_removals
 from perception.segmentation import Segmentation, segment_top_view
-from perception.target_motion import target_shift_m
+from perception.target_motion import MIN_POINTS, target_shift_m
 from perception.target_selector import TargetSelector, make_target_selector
 from perception.transparency import assess_transparency
 from planning.declutter_actions import ActionContext, plan_removal
@@ -179,8 +179,11 @@ class _Round:
         raise _Ended(Outcome.CANNOT_REMOVE, "no blocking object can be grasped or pushed: " + "; ".join(reasons))
 
     def check_target_motion(self, seg: Segmentation) -> None:
-        """Compare the target's points with the last view's; a shift over the limit ends the phase held."""
-        previous, self.target_points = self.target_points, seg.target.points
+        """Compare the target's points with the last view that showed enough of them (the target should
+        never move, so any earlier view is a reference); a shift over the limit ends the phase held."""
+        previous = self.target_points
+        if previous is None or len(seg.target.points) >= MIN_POINTS:
+            self.target_points = seg.target.points
         if previous is None or not self.history:
             return
         shift = target_shift_m(previous, seg.target.points)
