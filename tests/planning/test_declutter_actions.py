@@ -151,7 +151,7 @@ def test_no_finger_comes_down_over_an_object_of_unknown_height(ctx):
     obj = box("b", (0.10, 0.0), (0.04, 0.09), 0.08)
     glass = box("target", (0.10 + 0.045, 0.0), (0.02, 0.02), 0.0)
     glass.height_m = float("nan")
-    plan, why = plan_grasp(obj, [glass], ctx, glass)
+    plan, why = plan_grasp(obj, [glass], ctx)
     if plan is not None:
         c = np.array(plan.detail["closing_axis_xy"])
         assert abs(c[0]) < 0.5  # it closes along y, its fingers away from the glass
