@@ -34,6 +34,7 @@ from core.polygons import convex_footprint
 TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, _smoothed_heights)
 BOTTOM_PERCENTILE = 5.0  # the lowest of its seen surface, as robustly (what lies under it is lower still)
 FLAT_BAND_M = 0.003  # a flat top's points lie within this of its level (depth noise at the top view's range)
+UNSEEN_MAX_HEIGHT_M = 0.30  # an object without depth stands at most this tall (the cell's tallest objects)
 OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
 OCCLUSION_MIN_PX = 3
 TABLE_TINT_TOLERANCE = 0.5  # of colour_tolerance: a transparent object's tint over the table
@@ -78,6 +79,7 @@ class ObjectObservation:
     bottom_m: float = float("nan")  # lowest of its seen surface above the table (m): anything it lies on is lower
     level_m: float = float("nan")  # the level most of its seen surface lies at, above the table (m)
     flat_share: float = 0.0  # share of its points within FLAT_BAND_M of level_m: near 1 for a flat top
+    keep_out: np.ndarray | None = None  # without depth: (K, 2) world xy where it may stand, whatever its height
 
 
 @dataclass
@@ -220,6 +222,17 @@ def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.nda
     return best[1], best[2], best[3]
 
 
+def _keep_out(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane: TablePlane,
+              distortion=None) -> np.ndarray:
+    """Convex world-xy region an object without depth may occupy: its pixels' rays from the table plane
+    up to UNSEEN_MAX_HEIGHT_M (a tall glass's top pixels meet the table well beyond its base, so the rays'
+    table points alone misplace it)."""
+    low = _rays_on_plane(pixels, K, T_world_camera, plane, distortion)
+    origin = T_world_camera[:3, 3]
+    up = (origin - low) * (UNSEEN_MAX_HEIGHT_M / max(plane.height(origin[None])[0], 1e-3))
+    return convex_footprint(np.vstack([low[:, :2], (low + up)[:, :2]]))
+
+
 def _rays_on_plane(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane: TablePlane,
                    distortion=None) -> np.ndarray:
     """World points where the rays of pixels (row, col) meet the table plane."""
@@ -305,8 +318,10 @@ def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, 
         on_plane = _rays_on_plane(pixels.astype(float), K, T_world_camera, seg.plane, distortion)
         if np.mean(np.all((on_plane[:, :2] >= lo) & (on_plane[:, :2] <= hi), axis=1)) < 0.9:
             continue  # beyond the table: background
-        found.append(describe(f"unseen_{len(found) + 1}", on_plane, pixels, seg.plane, has_depth=False,
-                              height_m=float("nan")))
+        obs = describe(f"unseen_{len(found) + 1}", on_plane, pixels, seg.plane, has_depth=False,
+                       height_m=float("nan"))
+        obs.keep_out = _keep_out(pixels.astype(float), K, T_world_camera, seg.plane, distortion)
+        found.append(obs)
     return found
 
 
@@ -351,5 +366,7 @@ def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, con
                      "placed from its mask on the table plane, height unknown")
     mask_pixels = np.argwhere(target_mask)
     on_plane = _rays_on_plane(mask_pixels.astype(float), K, T_world_camera, seg.plane, distortion)
-    return describe("target", on_plane, mask_pixels, seg.plane, is_target=True, has_depth=False,
-                    height_m=float("nan"))
+    obs = describe("target", on_plane, mask_pixels, seg.plane, is_target=True, has_depth=False,
+                   height_m=float("nan"))
+    obs.keep_out = _keep_out(mask_pixels.astype(float), K, T_world_camera, seg.plane, distortion)
+    return obs

@@ -236,9 +236,11 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
 
 
 def _unknown_height(others) -> list[np.ndarray]:
-    """Footprints of the objects whose height is unknown (no depth: glass): a finger may come down
-    nowhere over them, however high they stand."""
-    return [np.asarray(o.footprint) for o in others if not np.isfinite(o.height_m) and len(o.footprint) >= 3]
+    """Where the objects whose height is unknown (no depth: glass) may stand (their ``keep_out`` region,
+    else their footprint): a finger may come down nowhere over them, however high they stand."""
+    regions = [getattr(o, "keep_out", None) for o in others if not np.isfinite(o.height_m)]
+    fps = [o.footprint for o in others if not np.isfinite(o.height_m)]
+    return [np.asarray(r if r is not None else fp) for r, fp in zip(regions, fps) if len(r if r is not None else fp) >= 3]
 
 
 def _over_unknown(region: np.ndarray, unknown: list[np.ndarray]) -> bool:

@@ -103,3 +103,22 @@ def test_a_transparent_object_is_found_without_depth():
     assert len(unseen) == 1 and np.isnan(unseen[0].height_m)
     assert unseen[0].footprint.mean(axis=0) == pytest.approx([0.13, 0.02], abs=0.02)
     assert len(seg.objects) == 1  # nothing else: the glass has no depth, the target is the target
+
+
+def test_a_tall_glass_target_keeps_the_fingers_out_of_where_it_may_stand():
+    """A 24 cm glass target: its pixels' rays meet the table well beyond its base, so the footprint from
+    them misses part of where it stands (a finger landed on such a target's top, bench seed 2); the
+    keep-out region, the rays from the table up to UNSEEN_MAX_HEIGHT_M, holds all of its true footprint."""
+    from core.polygons import contains
+    from planning.declutter_actions import _unknown_height
+
+    config = sim_config()
+    glass = target_box((0.08, 0.06, 0.24), (0.12, -0.05), material="transparent")
+    cell = cell_with(config, glass)
+    frame, T_wc, truth = top_view(cell, config)
+    seg, _ = segment(config, frame, T_wc, truth)
+    assert seg.target is not None and not seg.target.has_depth
+    corners = np.array([[0.12 + sx * 0.04, -0.05 + sy * 0.03] for sx in (-1, 1) for sy in (-1, 1)])
+    assert not contains(seg.target.footprint, corners).all()  # the rays' table points alone misplace it
+    keep_out = _unknown_height([seg.target])[0]
+    assert contains(keep_out, corners).all()
