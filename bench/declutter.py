@@ -11,7 +11,9 @@ fresh copy of the same scene, with the baseline "largest removable object first"
   (ray-cast against the whole world vs the target alone);
 - ``target_disturbed_m``: how far the target's pose moved (translation, m).
 ``actions_over_minimum`` per scene is (actions - minimum) / max(minimum, 1). Besides the
-issue's summary keys: ``minimum_mean``; ``first_plan_actions_mean`` (the plan from the
+issue's summary keys (whose ``target_disturbed_max_m`` is over both policies):
+``ours_target_disturbed_max_m`` / ``baseline_target_disturbed_max_m``; ``outcomes`` (count per
+policy and outcome); ``minimum_mean``; ``first_plan_actions_mean`` (the plan from the
 first perceived view); ``baseline_symbolic_actions_mean`` (largest-first on the true
 graph); ``plan_on_truth_over_minimum_max`` (our planner on the true graph against the
 brute-force minimum: 0 means minimal in every scene).
@@ -103,6 +105,10 @@ def summarise(rows: list[dict]) -> dict:
             "target_disturbed_max_m": float(max(max(r[w]["target_disturbed_m"] for w in ("ours", "baseline"))
                                                 for r in rows)),
             "time_mean_s": mean("wall_s"),
+            "ours_target_disturbed_max_m": float(max(r["ours"]["target_disturbed_m"] for r in rows)),
+            "baseline_target_disturbed_max_m": float(max(r["baseline"]["target_disturbed_m"] for r in rows)),
+            "outcomes": {w: {o: sum(r[w]["outcome"] == o for r in rows) for o in sorted({r[w]["outcome"] for r in rows})}
+                         for w in ("ours", "baseline")},
             "minimum_mean": float(np.mean([r["minimum"] or 0 for r in rows])),
             "first_plan_actions_mean": mean("first_plan"),
             "plan_on_truth_over_minimum_max": float(max(r["plan_on_truth"] - (r["minimum"] or 0) for r in rows)),

@@ -18,12 +18,25 @@ ICP_ITERATIONS = 80  # point-to-point: a flat top slides only by its edges' pull
 TRIM_M = 0.03  # pairs further apart than this (new occlusion, a neighbour's mixed pixels) do not pull
 MAX_POINTS = 4000  # subsample for speed; the estimate does not need every pixel
 MIN_POINTS = 50  # fewer seen points (a sliver beside a lid, a specular target's scattered returns) judge nothing
+OCCLUDED_M = 0.01  # a pixel now this much nearer the camera than the target was there: something moved in front
 
 
 def _subsample(points: np.ndarray, n: int) -> np.ndarray:
     if len(points) <= n:
         return points
     return points[np.linspace(0, len(points) - 1, n).astype(int)]
+
+
+def unoccluded(points: np.ndarray, pixels: np.ndarray, depth_before_m: np.ndarray,
+               depth_now_m: np.ndarray) -> np.ndarray:
+    """The earlier target points whose pixel (same camera pose) is not now covered by something nearer
+    the camera: an object pushed or dropped in front hides part of the target without moving it, and
+    those points must not read as a move. Depth images in metres (0: no return)."""
+    pixels = np.asarray(pixels, int)
+    before = depth_before_m[pixels[:, 0], pixels[:, 1]]
+    now = depth_now_m[pixels[:, 0], pixels[:, 1]]
+    covered = (now > 0) & (before > 0) & (now < before - OCCLUDED_M)
+    return np.asarray(points)[~covered]
 
 
 def target_shift_m(previous: np.ndarray, current: np.ndarray) -> float:

@@ -34,3 +34,19 @@ def test_noise_and_a_newly_uncovered_part_read_as_still():
 def test_a_target_carried_away_reads_large_and_too_few_points_read_nan():
     assert target_shift_m(box_points(), box_points((0.45, -0.2))) > 0.3
     assert np.isnan(target_shift_m(box_points()[:20], box_points()))  # a sliver judges nothing
+
+
+def test_points_hidden_behind_something_moved_in_front_are_left_out():
+    """A pushed neighbour now covers half of what was seen of the target (bench seed 4, baseline: the
+    target read as moved 67 mm and the phase held, while it had not moved at all)."""
+    from perception.target_motion import unoccluded
+
+    points = box_points()
+    pixels = np.column_stack([np.arange(len(points)) % 100, np.arange(len(points)) // 100])
+    before = np.full((100, 100), 0.55)
+    now = before.copy()
+    now[:, :15] = 0.40  # something 15 cm nearer the camera over the first columns
+    kept = unoccluded(points, pixels, before, now)
+    assert len(kept) == np.count_nonzero(pixels[:, 1] >= 15)
+    still = points[pixels[:, 1] >= 15]
+    assert target_shift_m(kept, still) < 0.002 and target_shift_m(points, still) > 0.0  # the hidden part pulled

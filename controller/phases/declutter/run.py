@@ -29,7 +29,7 @@ from core.polygons import intersection_area, polygon_area
 from core.transforms import invert, look_at
 from perception.declutter_graph import build_graph, graph_to_json, largest_first_removals, lying_on, plan_removals
 from perception.segmentation import Segmentation, segment_top_view
-from perception.target_motion import MIN_POINTS, target_shift_m
+from perception.target_motion import MIN_POINTS, target_shift_m, unoccluded
 from perception.target_selector import TargetSelector, make_target_selector
 from perception.transparency import assess_transparency
 from planning.declutter_actions import ActionContext, plan_removal
@@ -132,7 +132,7 @@ class _Round:
         self.views = 0
         self.selector: TargetSelector | None = None
         self.checked: dict = {}
-        self.target_points: np.ndarray | None = None  # the target's points in the last view (world, m)
+        self.target_points = None  # (points world m, pixels, depth m) of the target in the reference view
 
     def context(self) -> ActionContext:
         c = self.config
@@ -178,15 +178,17 @@ class _Round:
             reasons.append(why)
         raise _Ended(Outcome.CANNOT_REMOVE, "no blocking object can be grasped or pushed: " + "; ".join(reasons))
 
-    def check_target_motion(self, seg: Segmentation) -> None:
+    def check_target_motion(self, seg: Segmentation, depth_m: np.ndarray) -> None:
         """Compare the target's points with the last view that showed enough of them (the target should
-        never move, so any earlier view is a reference); a shift over the limit ends the phase held."""
+        never move, so any earlier view is a reference), leaving out those now hidden behind something
+        nearer the camera; a shift over the limit ends the phase held."""
         previous = self.target_points
         if previous is None or len(seg.target.points) >= MIN_POINTS:
-            self.target_points = seg.target.points
+            self.target_points = (seg.target.points, seg.target.pixels, depth_m)
         if previous is None or not self.history:
             return
-        shift = target_shift_m(previous, seg.target.points)
+        points, pixels, depth_before = previous
+        shift = target_shift_m(unoccluded(points, pixels, depth_before, depth_m), seg.target.points)
         record = self.history[-1][1]
         record.target_shift_m = shift
         limit = self.config.declutter.target_motion_limit_m
@@ -200,7 +202,7 @@ class _Round:
         files.write_view(self.out, index, frame, seg, T_world_camera, self.devices.camera.intrinsics().K())
         self.views = index + 1
         _check_target(seg, mask, self.selector, first=index == 0)
-        self.check_target_motion(seg)
+        self.check_target_motion(seg, frame.depth.astype(float) / frame.depth_scale)
         graph = build_graph(seg.all_objects, self.config.declutter)
         order = self.order(graph)
         self.checked = self.check(seg, graph, order)
