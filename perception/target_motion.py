@@ -4,9 +4,11 @@ Between declutter actions the target should stay put; what the camera sees of it
 only grows (occluders go away). So every point seen of it before should still lie
 on what is seen now: the previous points (world frame, m) are aligned onto the
 current ones by a translation-only point-to-point ICP (nearest neighbours, pairs
-over ``TRIM_M`` left out), and the
-shift is the larger of the translation found and the median distance left after it
-(a jump too large to align, e.g. a target carried away, leaves a large residual).
+over ``TRIM_M`` left out), and the shift is the translation found; when most earlier
+points have nothing of the target within ``TRIM_M`` (a target carried away), it is
+their median distance. The distance left after the alignment is not used: a specular
+target returns a different scatter of its surface in every capture, which reads as a
+large residual without any motion (seed 4 of the benchmark read 66 mm that way).
 Depth noise and the per-capture offset of the camera (a few mm) stay well under the
 1 cm that counts as disturbed.
 """
@@ -18,6 +20,7 @@ ICP_ITERATIONS = 80  # point-to-point: a flat top slides only by its edges' pull
 TRIM_M = 0.03  # pairs further apart than this (new occlusion, a neighbour's mixed pixels) do not pull
 MAX_POINTS = 4000  # subsample for speed; the estimate does not need every pixel
 MIN_POINTS = 50  # fewer seen points (a sliver beside a lid, a specular target's scattered returns) judge nothing
+GONE_SHARE = 0.3  # under this share of earlier points with a current one within TRIM_M, the target left
 OCCLUDED_M = 0.01  # a pixel now this much nearer the camera than the target was there: something moved in front
 
 
@@ -57,5 +60,7 @@ def target_shift_m(previous: np.ndarray, current: np.ndarray) -> float:
         t += step
         if np.linalg.norm(step) < 1e-5:
             break
-    residual = float(np.median(tree.query(src + t)[0]))
-    return max(float(np.linalg.norm(t)), residual)
+    d = tree.query(src + t)[0]
+    if np.mean(d < TRIM_M) < GONE_SHARE:  # most of what was seen has nothing of the target near it now
+        return float(np.median(d))
+    return float(np.linalg.norm(t))
