@@ -5,8 +5,9 @@ only grows (occluders go away). So every point seen of it before should still li
 on what is seen now: the previous points (world frame, m) are aligned onto the
 current ones by a translation-only point-to-point ICP (nearest neighbours, pairs
 over ``TRIM_M`` left out), and the shift is the translation found; when most earlier
-points have nothing of the target within ``TRIM_M`` (a target carried away), it is
-their median distance. The distance left after the alignment is not used: a specular
+points have nothing of the target within ``TRIM_M`` the views cannot be aligned (NaN),
+and the masks judge instead (``vacated_share``: a target carried away leaves where it
+was seen). The distance left after the alignment is not used: a specular
 target returns a different scatter of its surface in every capture, which reads as a
 large residual without any motion (seed 4 of the benchmark read 66 mm that way).
 Depth noise and the per-capture offset of the camera (a few mm) stay well under the
@@ -61,6 +62,19 @@ def target_shift_m(previous: np.ndarray, current: np.ndarray) -> float:
         if np.linalg.norm(step) < 1e-5:
             break
     d = tree.query(src + t)[0]
-    if np.mean(d < TRIM_M) < GONE_SHARE:  # most of what was seen has nothing of the target near it now
-        return float(np.median(d))
+    if np.mean(d < TRIM_M) < GONE_SHARE:  # the two views share too little to align: judged by the masks
+        return float("nan")
     return float(np.linalg.norm(t))
+
+
+def vacated_share(mask_before: np.ndarray, mask_now: np.ndarray, depth_before_m: np.ndarray,
+                  depth_now_m: np.ndarray) -> float:
+    """Share of the target's earlier mask pixels (same camera pose) that now show neither the target nor
+    something nearer the camera than it was: near 0 for a target that stayed (it only gets uncovered),
+    near 1 for one carried away. Depth images in metres (0: no return)."""
+    before = np.asarray(mask_before, bool)
+    if not before.any():
+        return float("nan")
+    covered = (depth_now_m > 0) & (depth_before_m > 0) & (depth_now_m < depth_before_m - OCCLUDED_M)
+    vacated = before & ~np.asarray(mask_now, bool) & ~covered
+    return float(vacated.sum() / before.sum())

@@ -31,9 +31,25 @@ def test_noise_and_a_newly_uncovered_part_read_as_still():
     assert target_shift_m(before, after) < 0.004
 
 
-def test_a_target_carried_away_reads_large_and_too_few_points_read_nan():
-    assert target_shift_m(box_points(), box_points((0.45, -0.2))) > 0.3
+def test_a_target_carried_away_is_judged_by_its_mask_and_too_few_points_read_nan():
+    from perception.target_motion import vacated_share
+
+    assert np.isnan(target_shift_m(box_points(), box_points((0.45, -0.2))))  # nothing to align
     assert np.isnan(target_shift_m(box_points()[:20], box_points()))  # a sliver judges nothing
+    before = np.zeros((50, 50), bool)
+    before[10:20, 10:20] = True
+    depth = np.full((50, 50), 0.5)
+    gone = np.zeros_like(before)
+    gone[30:40, 30:40] = True
+    grown = before.copy()
+    grown[10:25, 5:20] = True
+    covered_depth = depth.copy()
+    covered_depth[10:20, 10:15] = 0.3  # something nearer now hides half of it
+    half_hidden = before.copy()
+    half_hidden[10:20, 10:15] = False
+    assert vacated_share(before, gone, depth, depth) == 1.0
+    assert vacated_share(before, grown, depth, depth) == 0.0
+    assert vacated_share(before, half_hidden, depth, covered_depth) == 0.0
 
 
 def test_points_hidden_behind_something_moved_in_front_are_left_out():

@@ -29,12 +29,13 @@ from core.polygons import intersection_area, polygon_area
 from core.transforms import invert, look_at
 from perception.declutter_graph import build_graph, graph_to_json, largest_first_removals, lying_on, plan_removals
 from perception.segmentation import Segmentation, segment_top_view
-from perception.target_motion import MIN_POINTS, target_shift_m, unoccluded
+from perception.target_motion import MIN_POINTS, target_shift_m, unoccluded, vacated_share
 from perception.target_selector import TargetSelector, make_target_selector
 from perception.transparency import assess_transparency
 from planning.declutter_actions import ActionContext, plan_removal
 
 POLICIES = ("graph", "largest_first")
+VACATED_MAX = 0.5  # share of the target's earlier pixels left by it (not covered by anything) that says it moved
 SAME_OBJECT_OVERLAP = 0.5  # footprint overlap (of the smaller) that says "the object acted on is still there"
 
 
@@ -178,20 +179,25 @@ class _Round:
             reasons.append(why)
         raise _Ended(Outcome.CANNOT_REMOVE, "no blocking object can be grasped or pushed: " + "; ".join(reasons))
 
-    def check_target_motion(self, seg: Segmentation, depth_m: np.ndarray) -> None:
+    def check_target_motion(self, seg: Segmentation, depth_m: np.ndarray, mask) -> None:
         """Compare the target's points with the last view that showed enough of them (the target should
         never move, so any earlier view is a reference), leaving out those now hidden behind something
         nearer the camera; a shift over the limit ends the phase held."""
-        previous = self.target_points
+        previous, mask = self.target_points, np.asarray(mask, bool)
         if previous is None or len(seg.target.points) >= MIN_POINTS:
-            self.target_points = (seg.target.points, seg.target.pixels, depth_m)
+            self.target_points = (seg.target.points, seg.target.pixels, depth_m, mask)
         if previous is None or not self.history:
             return
-        points, pixels, depth_before = previous
+        points, pixels, depth_before, mask_before = previous
         shift = target_shift_m(unoccluded(points, pixels, depth_before, depth_m), seg.target.points)
         record = self.history[-1][1]
         record.target_shift_m = shift
         limit = self.config.declutter.target_motion_limit_m
+        vacated = vacated_share(mask_before, mask, depth_before, depth_m)
+        if np.isfinite(vacated) and vacated > VACATED_MAX:
+            raise _Ended(Outcome.HELD, f"the target left {vacated:.0%} of where it was seen before action "
+                                       f"{record.index} ({record.kind} {record.name}): it moved; the cell stops "
+                                       "for the operator to check the scene")
         if np.isfinite(shift) and shift > limit:
             raise _Ended(Outcome.HELD, f"the target moved {shift * 1000:.0f} mm during action {record.index} "
                                        f"({record.kind} {record.name}), over declutter.target_motion_limit_m "
@@ -202,7 +208,7 @@ class _Round:
         files.write_view(self.out, index, frame, seg, T_world_camera, self.devices.camera.intrinsics().K())
         self.views = index + 1
         _check_target(seg, mask, self.selector, first=index == 0)
-        self.check_target_motion(seg, frame.depth.astype(float) / frame.depth_scale)
+        self.check_target_motion(seg, frame.depth.astype(float) / frame.depth_scale, mask)
         graph = build_graph(seg.all_objects, self.config.declutter)
         order = self.order(graph)
         self.checked = self.check(seg, graph, order)
