@@ -31,7 +31,10 @@ from perception.cloud import _normalised, depth_to_cloud
 from perception.transparency import surface_patches
 from core.polygons import convex_footprint
 
-TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, see _top_height)
+TOP_PERCENTILE = 99.0  # an object's top: robust to a few noisy points (after the 3x3 median, _smoothed_heights)
+BOTTOM_PERCENTILE = 5.0  # the lowest of its seen surface, as robustly (what lies under it is lower still)
+FLAT_BAND_M = 0.003  # a flat top's points lie within this of its level (depth noise at the top view's range)
+UNSEEN_MAX_HEIGHT_M = 0.30  # an object without depth stands at most this tall (the cell's tallest objects)
 OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
 OCCLUSION_MIN_PX = 3
 TABLE_TINT_TOLERANCE = 0.5  # of colour_tolerance: a transparent object's tint over the table
@@ -73,6 +76,10 @@ class ObjectObservation:
     footprint: np.ndarray
     has_depth: bool = True
     covers_target: bool = False  # borders the target's mask in the image and is nearer the camera there
+    bottom_m: float = float("nan")  # lowest of its seen surface above the table (m): anything it lies on is lower
+    level_m: float = float("nan")  # the level most of its seen surface lies at, above the table (m)
+    flat_share: float = 0.0  # share of its points within FLAT_BAND_M of level_m: near 1 for a flat top
+    keep_out: np.ndarray | None = None  # without depth: (K, 2) world xy where it may stand, whatever its height
 
 
 @dataclass
@@ -150,7 +157,13 @@ def cluster_on_grid(pixels: np.ndarray, points: np.ndarray, colours: np.ndarray,
 def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlane, *, is_target: bool = False,
              has_depth: bool = True, height_m: float | None = None) -> ObjectObservation:
     """An observation from an object's world points: footprint, upright oriented box, height."""
-    height = _top_height(plane.height(points), pixels) if height_m is None else height_m
+    if height_m is None:
+        smooth = _smoothed_heights(plane.height(points), pixels)
+        height, bottom = (float(v) for v in np.percentile(smooth, [TOP_PERCENTILE, BOTTOM_PERCENTILE]))
+        level, share = flat_level(smooth)
+    else:
+        height = level = bottom = height_m
+        share = 0.0
     footprint = convex_footprint(points[:, :2])
     yaw, centre_xy, half_xy = min_area_rectangle(footprint)
     c, s = np.cos(yaw), np.sin(yaw)
@@ -158,12 +171,27 @@ def describe(name: str, points: np.ndarray, pixels: np.ndarray, plane: TablePlan
     top = height if np.isfinite(height) else 0.0
     return ObjectObservation(name, is_target, points, pixels, points.mean(axis=0),
                              np.array([centre_xy[0], centre_xy[1], top / 2]), axes,
-                             np.array([half_xy[0], half_xy[1], top / 2]), height, footprint, has_depth)
+                             np.array([half_xy[0], half_xy[1], top / 2]), height, footprint, has_depth,
+                             bottom_m=bottom, level_m=level, flat_share=share)
 
 
-def _top_height(heights: np.ndarray, pixels: np.ndarray) -> float:
-    """TOP_PERCENTILE of the heights (m) after a median over each pixel's 3x3 neighbours in the object
-    (pixel grid of any stride): the median keeps a rim a few pixels wide but not single noisy returns."""
+def flat_level(heights: np.ndarray, band_m: float = FLAT_BAND_M) -> tuple[float, float]:
+    """(level, share): the height (m) with the most points within ``band_m`` of it (the mean of those points)
+    and their share of all. A flat top is one level with a share near 1, even where a specular patch
+    reads a few cm deeper; a tilted or rounded surface spreads over many."""
+    h = np.sort(np.asarray(heights, float))
+    if not len(h):
+        return float("nan"), 0.0
+    end = np.searchsorted(h, h + 2 * band_m, side="right")
+    best = int(np.argmax(end - np.arange(len(h))))
+    inliers = h[best:end[best]]
+    return float(inliers.mean()), len(inliers) / len(h)
+
+
+def _smoothed_heights(heights: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    """The heights (m) after a median over each pixel's 3x3 neighbours in the object (pixel grid of any
+    stride): the median keeps a rim a few pixels wide but not single noisy returns; an object's top is
+    their TOP_PERCENTILE, the lowest of its seen surface their BOTTOM_PERCENTILE."""
     rows = np.unique(pixels[:, 0])
     step = int(np.diff(rows).min()) if len(rows) > 1 else 1
     grid = (pixels - pixels.min(axis=0)) // step
@@ -172,7 +200,7 @@ def _top_height(heights: np.ndarray, pixels: np.ndarray) -> float:
     h, w = image.shape
     stack = [image[1 + dr:h - 1 + dr, 1 + dc:w - 1 + dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
     smooth = np.nanmedian(np.stack(stack)[:, grid[:, 0], grid[:, 1]], axis=0)
-    return float(np.percentile(smooth, TOP_PERCENTILE))
+    return smooth
 
 
 def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -192,6 +220,17 @@ def min_area_rectangle(footprint: np.ndarray) -> tuple[float, np.ndarray, np.nda
             mid = (lo + hi) / 2
             best = (area, yaw, np.array([c * mid[0] - s * mid[1], s * mid[0] + c * mid[1]]), (hi - lo) / 2)
     return best[1], best[2], best[3]
+
+
+def _keep_out(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane: TablePlane,
+              distortion=None) -> np.ndarray:
+    """Convex world-xy region an object without depth may occupy: its pixels' rays from the table plane
+    up to UNSEEN_MAX_HEIGHT_M (a tall glass's top pixels meet the table well beyond its base, so the rays'
+    table points alone misplace it)."""
+    low = _rays_on_plane(pixels, K, T_world_camera, plane, distortion)
+    origin = T_world_camera[:3, 3]
+    up = (origin - low) * (UNSEEN_MAX_HEIGHT_M / max(plane.height(origin[None])[0], 1e-3))
+    return convex_footprint(np.vstack([low[:, :2], (low + up)[:, :2]]))
 
 
 def _rays_on_plane(pixels: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane: TablePlane,
@@ -279,8 +318,10 @@ def unseen_objects(depth, colour, target_mask, seg: Segmentation, table_points, 
         on_plane = _rays_on_plane(pixels.astype(float), K, T_world_camera, seg.plane, distortion)
         if np.mean(np.all((on_plane[:, :2] >= lo) & (on_plane[:, :2] <= hi), axis=1)) < 0.9:
             continue  # beyond the table: background
-        found.append(describe(f"unseen_{len(found) + 1}", on_plane, pixels, seg.plane, has_depth=False,
-                              height_m=float("nan")))
+        obs = describe(f"unseen_{len(found) + 1}", on_plane, pixels, seg.plane, has_depth=False,
+                       height_m=float("nan"))
+        obs.keep_out = _keep_out(pixels.astype(float), K, T_world_camera, seg.plane, distortion)
+        found.append(obs)
     return found
 
 
@@ -325,5 +366,7 @@ def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, con
                      "placed from its mask on the table plane, height unknown")
     mask_pixels = np.argwhere(target_mask)
     on_plane = _rays_on_plane(mask_pixels.astype(float), K, T_world_camera, seg.plane, distortion)
-    return describe("target", on_plane, mask_pixels, seg.plane, is_target=True, has_depth=False,
-                    height_m=float("nan"))
+    obs = describe("target", on_plane, mask_pixels, seg.plane, is_target=True, has_depth=False,
+                   height_m=float("nan"))
+    obs.keep_out = _keep_out(mask_pixels.astype(float), K, T_world_camera, seg.plane, distortion)
+    return obs

@@ -1,0 +1,80 @@
+"""How far the target moved between two top views, from its seen points alone.
+
+Between declutter actions the target should stay put; what the camera sees of it
+only grows (occluders go away). So every point seen of it before should still lie
+on what is seen now: the previous points (world frame, m) are aligned onto the
+current ones by a translation-only point-to-point ICP (nearest neighbours, pairs
+over ``TRIM_M`` left out), and the shift is the translation found; when most earlier
+points have nothing of the target within ``TRIM_M`` the views cannot be aligned (NaN),
+and the masks judge instead (``vacated_share``: a target carried away leaves where it
+was seen). The distance left after the alignment is not used: a specular
+target returns a different scatter of its surface in every capture, which reads as a
+large residual without any motion (seed 4 of the benchmark read 66 mm that way).
+Depth noise and the per-capture offset of the camera (a few mm) stay well under the
+1 cm that counts as disturbed.
+"""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+ICP_ITERATIONS = 80  # point-to-point: a flat top slides only by its edges' pull, so it takes a few dozen
+TRIM_M = 0.03  # pairs further apart than this (new occlusion, a neighbour's mixed pixels) do not pull
+MAX_POINTS = 4000  # subsample for speed; the estimate does not need every pixel
+MIN_POINTS = 50  # fewer seen points (a sliver beside a lid, a specular target's scattered returns) judge nothing
+GONE_SHARE = 0.3  # under this share of earlier points with a current one within TRIM_M, the target left
+OCCLUDED_M = 0.01  # a pixel now this much nearer the camera than the target was there: something moved in front
+
+
+def _subsample(points: np.ndarray, n: int) -> np.ndarray:
+    if len(points) <= n:
+        return points
+    return points[np.linspace(0, len(points) - 1, n).astype(int)]
+
+
+def unoccluded(points: np.ndarray, pixels: np.ndarray, depth_before_m: np.ndarray,
+               depth_now_m: np.ndarray) -> np.ndarray:
+    """The earlier target points whose pixel (same camera pose) is not now covered by something nearer
+    the camera: an object pushed or dropped in front hides part of the target without moving it, and
+    those points must not read as a move. Depth images in metres (0: no return)."""
+    pixels = np.asarray(pixels, int)
+    before = depth_before_m[pixels[:, 0], pixels[:, 1]]
+    now = depth_now_m[pixels[:, 0], pixels[:, 1]]
+    covered = (now > 0) & (before > 0) & (now < before - OCCLUDED_M)
+    return np.asarray(points)[~covered]
+
+
+def target_shift_m(previous: np.ndarray, current: np.ndarray) -> float:
+    """The target's displacement (m) between two views, from its (N, 3) and (M, 3) world points; NaN when
+    either view has fewer than ``MIN_POINTS`` points."""
+    previous, current = np.asarray(previous, float), np.asarray(current, float)
+    if len(previous) < MIN_POINTS or len(current) < MIN_POINTS:
+        return float("nan")
+    src = _subsample(previous, MAX_POINTS)
+    tree = cKDTree(current)
+    t = np.zeros(3)
+    for _ in range(ICP_ITERATIONS):
+        d, i = tree.query(src + t)
+        near = d < TRIM_M
+        if np.count_nonzero(near) < 3:
+            break
+        step = np.mean(current[i[near]] - (src[near] + t), axis=0)
+        t += step
+        if np.linalg.norm(step) < 1e-5:
+            break
+    d = tree.query(src + t)[0]
+    if np.mean(d < TRIM_M) < GONE_SHARE:  # the two views share too little to align: judged by the masks
+        return float("nan")
+    return float(np.linalg.norm(t))
+
+
+def vacated_share(mask_before: np.ndarray, mask_now: np.ndarray, depth_before_m: np.ndarray,
+                  depth_now_m: np.ndarray) -> float:
+    """Share of the target's earlier mask pixels (same camera pose) that now show neither the target nor
+    something nearer the camera than it was: near 0 for a target that stayed (it only gets uncovered),
+    near 1 for one carried away. Depth images in metres (0: no return)."""
+    before = np.asarray(mask_before, bool)
+    if not before.any():
+        return float("nan")
+    covered = (depth_now_m > 0) & (depth_before_m > 0) & (depth_now_m < depth_before_m - OCCLUDED_M)
+    vacated = before & ~np.asarray(mask_now, bool) & ~covered
+    return float(vacated.sum() / before.sum())
