@@ -33,6 +33,7 @@ class _Devices:
     def start(self): pass
     def stop_motion(self): pass
     def safe_home(self): pass
+    def recover(self): pass
     def close(self): pass
 
     def health(self):

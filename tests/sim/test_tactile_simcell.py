@@ -31,7 +31,8 @@ def cell(sim_config):
 
 
 def _until(sensor, predicate, timeout_s=2.0):
-    frame, deadline = sensor.latest(), time.monotonic() + timeout_s
+    # the fakes stream from this process (world queries of ms each): a frame may be > 100 ms late here
+    frame, deadline = sensor.latest(max_age_s=0.5), time.monotonic() + timeout_s
     while not predicate(frame):
         frame = sensor.reader.wait_frame(frame.seq, max(0.0, deadline - time.monotonic()))
         assert frame is not None, "no frame satisfied the condition in time"
@@ -61,7 +62,7 @@ def test_a_grasp_in_the_simulated_cell_through_the_real_drivers(cell):
             frame = _until(xela, lambda f: f.normalised.max() >= xela_cfg.tau_f)
             touched = set(np.flatnonzero(frame.normalised >= xela_cfg.tau_f))
             assert touched and touched <= set(xela.layout.pad_taxels("inner"))  # only the gripping face
-            assert contactile.latest().normalised[contactile.layout.pad_taxels("outer")].max() < ct_cfg.tau_f
+            assert contactile.latest(max_age_s=0.5).normalised[contactile.layout.pad_taxels("outer")].max() < ct_cfg.tau_f
 
 
 def test_with_the_worlds_jaws_a_grasp_through_the_real_driver_carries_the_object(cell):
