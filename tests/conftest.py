@@ -30,3 +30,14 @@ def panda():
     from planning.kinematics import load_panda
 
     return load_panda()
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _frozen_heap():
+    """Each module starts with the heap so far frozen (controller.rt_setup.freeze_heap, as the cell
+    does before its real-time work): a full collection of everything earlier modules left (torch,
+    open3d, many worlds) can pause a servo stream past the RTDE watchdog in a timing test."""
+    from controller.rt_setup import freeze_heap
+
+    freeze_heap()
+    yield
