@@ -27,7 +27,7 @@ from drivers.tactile.reader import FrameCounters, Normaliser, RawSample, Tactile
 
 # The health watch calls a stream stale past this (s) at least: a fault worth holding the cell for,
 # not one late frame (a guarded touch has its own, tighter check per cycle).
-HEALTH_STALE_MIN_S = 0.3
+HEALTH_STALE_MIN_S = 0.8  # a phase computing in C extensions can hold the interpreter ~0.4 s
 STALE_PERIODS = 10  # latest() default: frames older than this many periods are stale
 MIN_STALE_S = 0.05
 
