@@ -34,6 +34,7 @@ class _Devices:
     def stop_motion(self): pass
     def safe_home(self): pass
     def recover(self): pass
+    def sim_time_s(self): return None
     def close(self): pass
 
     def health(self):

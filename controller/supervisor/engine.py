@@ -173,7 +173,7 @@ class Supervisor:
         elif state is State.HOLDING:
             self._act(self._settle)
         elif state is State.UNHOLDING:
-            self._act(self._check_ready, fault_on_error=True)
+            self._act(self._recover_and_check, fault_on_error=True)
         elif state in (State.STOPPING, State.ABORTING):
             self._act(self._settle_and_home)
         elif state in (State.CLEARING, State.RESETTING):
@@ -210,7 +210,8 @@ class Supervisor:
         self._settle()
         self.devices.safe_home()
 
-    def _check_ready(self) -> None:
+    def _recover_and_check(self) -> None:
+        """Unholding: reconnect what is down, then every device must report healthy."""
         if self._worker is not None and self._worker.is_alive():
             raise CellError(f"phase {self.current_phase} has not left its last device call yet; wait and resume")
         self.devices.recover()
@@ -287,9 +288,8 @@ class Supervisor:
                 self._transition(Internal.FAULT, "; ".join(f"{n} {h.state}: {h.detail}" for n, h in bad.items()))
 
     def _sim_time(self) -> float | None:
-        """The devices' simulated robot clock (s), or None (the real cell; devices that predate it)."""
-        clock = getattr(self.devices, "sim_time_s", None)  # the cells have it; test doubles need not
-        return None if clock is None else clock()
+        """The devices' simulated robot clock (s), or None on the real cell."""
+        return self.devices.sim_time_s()
 
     def _emit(self, kind: str, **fields) -> None:
         seq = self.record.event(kind, **fields)

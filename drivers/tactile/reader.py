@@ -149,6 +149,11 @@ class TactileReader:
                                 f"{max_age_s * 1000:.1f} ms); check the sensor link")
         return frame
 
+    @property
+    def newest_t_ns(self) -> int | None:
+        """Monotonic time (ns) of the newest sample read, or None before the first."""
+        return self._last_t_ns
+
     def recent(self, n: int | None = None) -> list[TactileFrame]:
         """Up to ``n`` newest frames, oldest first."""
         with self._lock:

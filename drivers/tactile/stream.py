@@ -92,8 +92,8 @@ class StreamingTactileSensor(TactileSensor):
             return Health(ok=False, state="disconnected", detail=f"{reader.error}; call reconnect()", counters=counters)
         if not self.normaliser.fitted:
             return Health(ok=True, state="baseline", detail="taking the baseline", counters=counters)
-        newest = reader.recent(1)
-        age_s = (time.monotonic_ns() - newest[0].t_ns) / 1e9 if newest else None
+        newest_ns = reader.newest_t_ns  # not recent(): the watch asks 20 times a second, the ring is long
+        age_s = None if newest_ns is None else (time.monotonic_ns() - newest_ns) / 1e9
         limit_s = max(self.stale_after_s, self.config.stale_periods / self.rate_hz, HEALTH_STALE_MIN_S)
         if age_s is not None and age_s > limit_s:  # a frozen stream is a fault, not an idle one
             return Health(ok=False, state="stale", detail=f"newest frame {age_s * 1e3:.0f} ms old (limit "

@@ -21,7 +21,6 @@ Physics run every tick (``time_scale`` > 1 runs them faster than real time):
 
 import struct
 import threading
-import time
 from typing import Callable
 
 import numpy as np
@@ -86,7 +85,6 @@ class FakeRobotiq(PtyDevice):
         self.jaws, self.world_lock = jaws, world_lock
         self._jaw_stop: tuple[float, bool] | None = None  # (width_m, on an object) of the jaws' last goal
         self.jaw_error = ""
-        self.settle_wall_s: list[float] = []  # wall time of each goal's jaw physics (the fake's own cost)
         self._goal_id = 0  # a settling worker's result counts only for the goal it was started for
         self.never_activates = never_activates
         self.command = bytearray(6)
@@ -224,11 +222,9 @@ class FakeRobotiq(PtyDevice):
             self.gobj = 2 if on_object else 3
 
     def _settle(self, goal_id: int, width_m: float, speed_m_s: float, force_n: float) -> None:
-        t0 = time.monotonic()
         try:
             with self.world_lock:
                 status = self.jaws.move(width_m, speed_m_s, force_n)
-            self.settle_wall_s.append(time.monotonic() - t0)
         except CellError as exc:  # the jaws refused (not activated, outside limits): a latched fault
             self.jaw_error, self.fault = str(exc), JAW_REFUSED_FAULT
             return

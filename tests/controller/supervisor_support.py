@@ -31,6 +31,9 @@ class ScriptedDevices:
     def recover(self):
         self.calls["recover"] += 1
 
+    def sim_time_s(self):
+        return None
+
     def close(self):
         self.calls["close"] += 1
 

@@ -54,7 +54,7 @@ def test_each_phase_records_its_simulated_robot_time_beside_its_wall_time(tmp_pa
 
 def test_the_real_cell_has_no_simulated_time(tmp_path):
     record = RunRecord.create(tmp_path, config_yaml="name: t\n")
-    devices = ScriptedDevices()  # no simulated clock (the real cell's sim_time_s() is None too)
+    devices = ScriptedDevices()  # sim_time_s() is None, as on the real cell
     sup = Supervisor([MovesRobots("declutter", ClockedDevices(), 1.0)], devices, record, watch_period_s=0.01)
     sup.post_nowait(Command.START, source="test")
     assert sup.run(timeout_s=10) is State.COMPLETE
