@@ -352,7 +352,7 @@ def _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, c
     above = plane.height(apply(T_world_camera, pts)) > config.min_height_m
     returns = np.zeros(depth.shape, bool)
     returns[pix[above, 0], pix[above, 1]] = True
-    return surface_patches(returns)
+    return surface_patches(returns, int(np.count_nonzero(target_mask)))
 
 
 def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, config,

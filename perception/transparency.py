@@ -15,7 +15,8 @@ import numpy as np
 
 from core.errors import PerceptionError
 
-SURFACE_PATCH_PX = 3  # a surface returns depth in patches this wide; glass's mixed returns are a sparse scatter
+SURFACE_MIN_PX = 9  # a connected surface this large at least ...
+SURFACE_MIN_SHARE = 0.15  # ... and this share of the target's mask (glass's largest mixed-return cluster: ~2-13 %)
 
 
 @dataclass(frozen=True)
@@ -52,14 +53,28 @@ def box_iou(a, b) -> float:
     return inter / float(area(a) + area(b) - inter)
 
 
-def surface_patches(returns: np.ndarray) -> np.ndarray:
-    """Pixels (H, W bool) of ``returns`` that lie in patches of at least SURFACE_PATCH_PX squared: a
-    morphological opening. Glass returns a glass/background mix at a scatter of single pixels (a real
-    ToF camera's multipath through it); a surface returns whole patches."""
-    from scipy.ndimage import binary_opening
+def surface_patches(returns: np.ndarray, region_px: int | None = None) -> np.ndarray:
+    """Pixels (H, W bool) of ``returns`` in connected surfaces: 8-connected regions of at least
+    SURFACE_MIN_PX pixels and SURFACE_MIN_SHARE of ``region_px`` (the target's mask; all returns
+    when None).
 
-    square = np.ones((SURFACE_PATCH_PX, SURFACE_PATCH_PX), bool)
-    return binary_opening(np.asarray(returns, bool), structure=square)
+    A surface returns depth in connected regions, thin ones included (a cup's rim seen from
+    above is a ring one or two pixels wide around an interior that reads near the table).
+    Glass returns a glass/background mix at a sparse scatter (a real ToF camera's multipath
+    through it; ~20 % of its pixels here), whose largest 8-connected cluster stays a few per
+    cent of the region (below the site-percolation density of 0.41, clusters stay small).
+    """
+    from scipy.ndimage import label
+
+    returns = np.asarray(returns, bool)
+    labels, count = label(returns, structure=np.ones((3, 3), bool))
+    if not count:
+        return returns
+    sizes = np.bincount(labels.ravel())
+    floor = max(SURFACE_MIN_PX, SURFACE_MIN_SHARE * (np.count_nonzero(returns) if region_px is None else region_px))
+    keep = sizes >= floor
+    keep[0] = False
+    return keep[labels]
 
 
 def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: float, *,
@@ -68,7 +83,7 @@ def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: f
 
     ``surface`` (H, W bool): the mask pixels whose depth lies above the table
     (``Segmentation.target_surface``): glass returns the table behind it, which is not
-    the target's depth. Without it every reading counts. Either way only patches count
+    the target's depth. Without it every reading counts. Either way only connected surfaces count
     (``surface_patches``), not glass's scattered mixed returns.
     """
     target_mask = np.asarray(target_mask, bool)
@@ -78,6 +93,6 @@ def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: f
     if colour_box is None:
         raise PerceptionError("the target mask is empty: transparency needs the target in view")
     returns = np.asarray(depth) > 0 if surface is None else np.asarray(surface, bool)
-    depth_box = mask_box(surface_patches(target_mask & returns))
+    depth_box = mask_box(surface_patches(target_mask & returns, int(np.count_nonzero(target_mask))))
     iou = box_iou(colour_box, depth_box)
     return TransparencyResult(iou, iou < threshold, colour_box, depth_box, threshold)

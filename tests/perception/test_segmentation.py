@@ -8,7 +8,9 @@ from controller.phases.declutter.run import move_to_top_view
 from core.errors import PerceptionError
 from perception.segmentation import fit_table_plane, segment_top_view
 from perception.transparency import assess_transparency, box_iou
-from tests.declutter_scenes import cell_with, separated_boxes, sim_config, target_box
+from sim_fakes.world.shapes import make_shape
+from sim_fakes.world.world import SimObject
+from tests.declutter_scenes import cell_with, rgb, separated_boxes, sim_config, target_box
 from tests.sim_helpers import box_object
 
 
@@ -83,6 +85,29 @@ def test_transparency_of_an_opaque_and_a_transparent_target():
     # grazing sides lose some depth: high, not perfect
     assert not results["opaque"].transparent and results["opaque"].iou > 0.75
     assert results["transparent"].transparent and results["transparent"].iou == 0.0
+
+
+def mug_target(material: str) -> SimObject:
+    """An open mug (category mug, mid-range parameters) upright at the table centre."""
+    shape = make_shape("mug", np.random.default_rng(3), scale_range=None)
+    return SimObject("target", "target", shape, material, rgb(0.2, 0.3, 0.8), np.eye(4))
+
+
+@pytest.mark.parametrize("material", ["opaque", "transparent"])
+def test_an_open_mug_seen_from_above_is_judged_by_its_material(material):
+    # From the top view an opaque mug returns its rim (a ring one or two pixels wide), its inner
+    # wall and its floor, which reads near the table: the floor is not the target's surface
+    # height, and a patch filter 3 px wide erased the rim, so an opaque mug was called
+    # transparent (IoU 0.30 on the main job's mug).
+    config = sim_config()
+    cell = cell_with(config, mug_target(material))
+    frame, T_wc, truth = top_view(cell, config)
+    seg, mask = segment(config, frame, T_wc, truth)
+    result = assess_transparency(mask, frame.depth, config.declutter.transparency_iou_threshold,
+                                 surface=seg.target_surface)
+    assert result.transparent == (material == "transparent"), result
+    if material == "opaque":
+        assert result.iou > 0.75
 
 
 def test_bad_input_names_the_problem():
