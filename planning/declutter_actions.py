@@ -53,6 +53,11 @@ CARRY_CLEARANCE_M = 0.01  # a carried object's lowest possible point passes this
 TRANSIT_CLEARANCE_M = 0.05  # joint-space moves start and end with the fingertips this far above every object seen
 JOINT_PATH_SAMPLES = 16  # a joint-space move is checked at this many configurations along it
 LID_BITE_M = 0.003  # sweeping a flat object off the target, the fingertips are this far below its seen level
+# A flat top on something other than the target is pinched this far below its seen level at most (the
+# grip a shallow grasp keeps, MIN_GRIP_M): a top view reads flat tops 1-3 mm high (depth noise through the
+# 3x3 median), so a 3 mm bite closes on air (a bottle's cap, segmented apart from its body, 10 misses).
+LID_GRIP_M = 0.012
+RETRIES_PER_KIND = 2  # a grasp or push that failed this often at one place is not tried there again
 FLAT_MIN_SHARE = 0.6  # an object on the target is swept off only when this share of its seen points lies at one level
 MIN_GRIP_M = 0.012  # a grasp made shallower to keep the gripper body clear still holds this much of the object
 # The envelope's tool box over the fingers' whole stroke (config/safety_limits.py): against the scene's
@@ -220,7 +225,8 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
     ``overlap_height_margin_m`` higher (the graph's overlap rule), or when it is seen covering the target.
     What it lies on is hidden under it, so the fingertips stay above the seen tops of what it lies on (plus
     a finger margin) and above its own seen bottom; a flat object (a lid: ``FLAT_MIN_SHARE`` of its seen
-    surface at one level) is pinched by its edge, ``LID_BITE_M`` under its level (``pinch`` True)."""
+    surface at one level) is pinched by its edge (``pinch`` True), ``LID_BITE_M`` under its level over the
+    target, down to ``LID_GRIP_M`` under it over anything else."""
     under = [o for o in others if np.isfinite(o.height_m) and o.height_m + cfg.overlap_height_margin_m < obj.height_m
              and intersection_area(obj.footprint, o.footprint) >= cfg.min_overlap_area_m2]
     covers = target is not None and getattr(obj, "covers_target", False)
@@ -231,7 +237,10 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
         tops.append(target.height_m)
     level, share = seen_level(obj)
     flat = share >= FLAT_MIN_SHARE
-    own = level - LID_BITE_M if flat else seen_bottom(obj)
+    # Over the target (its true top may hide just under the flat object) the fingertips keep to the
+    # shallow bite; over anything else they may go down to LID_GRIP_M, never below what it lies on.
+    on_target = covers or any(getattr(o, "is_target", False) or o is target for o in under)
+    own = level - (LID_BITE_M if on_target else LID_GRIP_M) if flat else seen_bottom(obj)
     return max([own, *(t + FINGER_MARGIN_M for t in tops)]), flat, max(tops, default=0.0)
 
 
@@ -470,11 +479,13 @@ def _moves_clear(fp, moved, swept, target_fp, on_target: bool) -> bool:
     return polygon_distance(swept, target_fp) >= min(now, TARGET_CLEARANCE_M) - 1e-4
 
 
-def plan_removal(obj, others, target, ctx: ActionContext, *, prefer: str = "grasp") -> tuple[ActionPlan | None, str]:
-    """The preferred action on ``obj`` when it checks out, else the other; (None, both reasons) if neither."""
+def plan_removal(obj, others, target, ctx: ActionContext, *, prefer: str = "grasp",
+                 spent: tuple[str, ...] = ()) -> tuple[ActionPlan | None, str]:
+    """The preferred action on ``obj`` when it checks out, else the other; (None, both reasons) if neither.
+    ``spent``: kinds not to try again (they failed on it often enough)."""
     order = ("grasp", "push") if prefer == "grasp" else ("push", "grasp")
-    reasons = []
-    for kind in order:
+    reasons = [f"{obj.name}: {kind} failed {RETRIES_PER_KIND} times there already" for kind in order if kind in spent]
+    for kind in (k for k in order if k not in spent):
         plan, why = plan_grasp(obj, others, ctx, target) if kind == "grasp" else plan_push(obj, others, target, ctx)
         if plan is not None:
             return plan, ""

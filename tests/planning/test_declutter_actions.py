@@ -95,6 +95,30 @@ def test_a_thin_lid_on_a_hidden_target_is_not_grasped_below_its_own_bottom(ctx):
     assert grasp is None or grasp.detail["tip_z_m"] >= 0.20 - 1e-9
 
 
+def test_a_flat_top_on_another_object_is_pinched_deep_enough_to_hold_it(ctx):
+    # A bottle's cap (30 mm, seen top 0.268 m) segmented apart from its body (seen top 0.19 m): flat, so
+    # pinched by its edge; a top view reads flat tops 1-3 mm high, and a 3 mm bite closed on air ten
+    # times in the main job. Off the target the fingertips go LID_GRIP_M (12 mm) down, above the body.
+    body = box("body", (0.12, 0.0), (0.07, 0.07), 0.19)
+    cap = box("cap", (0.12, 0.0), (0.03, 0.03), 0.268)
+    target = box("target", (-0.05, 0.0), (0.06, 0.06), 0.1)
+    target.is_target = True
+    plan, why = plan_removal(cap, [body, target], target, ctx)
+    assert plan is not None and plan.kind == "grasp", why
+    assert plan.detail["tip_z_m"] == pytest.approx(0.268 - 0.012, abs=1e-6)
+    low_body = box("body", (0.12, 0.0), (0.07, 0.07), 0.26)  # a body just under the cap: never reached
+    plan, why = plan_removal(cap, [low_body, target], target, ctx)
+    assert plan is None or plan.detail["tip_z_m"] >= 0.26 + 0.004 - 1e-9
+
+
+def test_an_action_kind_spent_on_an_object_is_not_planned_again(ctx):
+    b = box("b", (0.12, 0.0), (0.04, 0.09), 0.08)
+    plan, why = plan_removal(b, [], None, ctx, spent=("grasp",))
+    assert plan is not None and plan.kind == "push", why
+    plan, why = plan_removal(b, [], None, ctx, spent=("grasp", "push"))
+    assert plan is None and "grasp failed 2 times" in why and "push failed 2 times" in why
+
+
 def test_a_sweep_off_the_target_passes_under_the_lid_not_through_the_targets_hidden_top(ctx):
     # The target's seen top (a sliver, 0.15 m) is far below its true top under the lid: sweeping 4 mm over
     # the seen top would drive the fingers into the target. The sweep goes just under the lid's seen surface.

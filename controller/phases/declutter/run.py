@@ -33,7 +33,7 @@ from perception.segmentation import Segmentation, segment_top_view
 from perception.target_motion import MIN_POINTS, target_shift_m, unoccluded, vacated_share
 from perception.target_selector import TargetSelector, make_target_selector
 from perception.transparency import assess_transparency
-from planning.declutter_actions import ActionContext, plan_removal
+from planning.declutter_actions import RETRIES_PER_KIND, ActionContext, plan_removal
 
 POLICIES = ("graph", "largest_first")
 VACATED_MAX = 0.5  # share of the target's earlier pixels left by it (not covered by anything) that says it moved
@@ -159,8 +159,9 @@ class _Round:
             obj = by_name[name]
             tried = self.failed_kinds(obj.footprint)
             prefer = "push" if tried and tried[-1] == "grasp" else "grasp"
+            spent = tuple(k for k in ("grasp", "push") if tried.count(k) >= RETRIES_PER_KIND)
             others = [o for o in seg.all_objects if o.name != name]
-            checked[name] = plan_removal(obj, others, seg.target, ctx, prefer=prefer)
+            checked[name] = plan_removal(obj, others, seg.target, ctx, prefer=prefer, spent=spent)
             kind = checked[name][0].kind if checked[name][0] is not None else "none"
             graph.nodes[name]["action"] = kind
             for succ in graph.successors(name):
