@@ -94,7 +94,7 @@ def run_one(cfg, scene_seed: int, material: str, strategy: str, run_seed: int, s
             "purposes": [s.purpose for s in result.steps], "contacts": [s.contacted for s in result.steps],"scene_seed": scene_seed, "category": cell.world.target.shape.category, "material": material,
             "strategy": strategy, "actions": len(result.steps), "kinds": [s.kind for s in result.steps],
             "stopped": result.stopped, "curve": curve, "decision_times_s": result.decision_times_s,
-            "candidates_s": result.candidates_s, "refused_touches": result.refused_touches, "views": len(result.views), "touches": len(result.touches),
+            "candidates_s": result.candidates_s, "refused_touches": result.refused_touches, "refused_views": result.refused_views, "views": len(result.views), "touches": len(result.touches),
             "budget": [budget.views, budget.touches]}
 
 

@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from controller.phases.explore_actions import (KNOWN_FREE_P, ExplorationDevices, TouchRefused, execute_touch,
+from controller.phases.explore_actions import (KNOWN_FREE_P, ExplorationDevices, TouchRefused, ViewRefused, execute_touch,
                                                execute_view, prepare_touching)
 from controller.phases.explore_pose import discriminate_pose
 from core.errors import PerceptionError
@@ -83,6 +83,7 @@ class ExplorationResult:
     entropy_start_bits: float = 0.0
     decision_times_s: list[float] = field(default_factory=list)
     refused_touches: int = 0  # candidates SafeArm refused the way to; not counted in the budget
+    refused_views: int = 0  # the same for views
     pose: list = field(default_factory=list)  # active_pose: one PoseCheck per estimate (explore_pose)
     pose_stopped: str = ""  # active_pose: "not_ambiguous", "budget", "no_separating_touch"
 
@@ -157,10 +158,14 @@ class _Actions:
     on_step: Callable | None
 
     def run(self, choice, decision_s: float, purpose: str = "explore") -> bool:
-        """Execute ``choice``; False when SafeArm refused the way to a touch (nothing was done)."""
+        """Execute ``choice``; False when SafeArm refused the way to it (nothing was done)."""
         result, grid, step = self.result, self.result.grid, len(self.result.steps)
         if choice.kind == "view":
-            points = execute_view(self.dev, result.views[choice.index], grid, self.target.segment, result.region)
+            try:
+                points = execute_view(self.dev, result.views[choice.index], grid, self.target.segment, result.region)
+            except ViewRefused:  # the joint path there leaves the envelope: try another
+                result.refused_views += 1
+                return False
             result.cloud.add(points, "camera", step)
             contacted, new = None, len(points)
         else:
@@ -272,6 +277,7 @@ class ExplorePhase:
         ctx.record.write_json(self.name, "steps.json", [vars(s) for s in result.steps])
         return {"points": len(cloud), "views": sum(s.kind == "view" for s in result.steps),
                 "touches": sum(s.kind == "touch" for s in result.steps), "stopped": result.stopped,
+                "refused": {"views": result.refused_views, "touches": result.refused_touches},
                 "transparent": transparent, "region_lo": target.region_lo, "region_hi": target.region_hi}
 
     def exit(self, ctx) -> None:

@@ -76,7 +76,10 @@ def execute_view(dev: ExplorationDevices, view, grid: OccupancyGrid, segment, re
     ``region`` (a ``TargetRegion``): returns outside the target's segment mark their cells as
     clutter, those inside it as the target's."""
     ex, cam = dev.config.exploration, dev.config.camera
-    dev.panda.move_joints(view.q)
+    try:  # a refused command never reaches the arm: the camera stays where it was
+        dev.panda.move_joints(view.q)
+    except LimitViolation as exc:
+        raise ViewRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
     frame = dev.camera.capture(timeout_s=cam.frame_timeout_s)
     T_world_camera = dev.T_world_panda_base @ dev.panda.tool_pose().T_base_tool @ dev.T_flange_camera
     pts, _, pixels = depth_to_cloud(frame.depth, dev.camera.intrinsics().K(), frame.depth_scale,
@@ -98,6 +101,11 @@ def execute_view(dev: ExplorationDevices, view, grid: OccupancyGrid, segment, re
 
 class TouchRefused(LimitViolation):
     """SafeArm refused the way to a touch's start before the arm moved towards it: the candidate is infeasible."""
+
+
+class ViewRefused(LimitViolation):
+    """SafeArm refused the Panda's way to a view (its joint path leaves the workspace box, say): the
+    candidate, filtered by its end pose alone, is infeasible from where the arm stands."""
 
 
 @dataclass
