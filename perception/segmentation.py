@@ -93,7 +93,7 @@ class Segmentation:
     target_depth_pixels: int
     image_shape: tuple[int, int] = (0, 0)
     notes: list[str] = field(default_factory=list)
-    target_surface: np.ndarray | None = None  # (H, W) bool: target mask pixels returning its own surface
+    target_surface: np.ndarray | None = None  # (H, W) bool: target mask pixels whose depth lies above the table
 
     @property
     def all_objects(self) -> list[ObjectObservation]:
@@ -258,7 +258,7 @@ def segment_top_view(depth: np.ndarray, colour: np.ndarray, K: np.ndarray, depth
     above = plane.height(world) > config.min_height_m
     target_mask = np.zeros(depth.shape, bool) if target_mask is None else np.asarray(target_mask, bool)
     surface = _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion)
-    in_target = surface[pix[:, 0], pix[:, 1]] & above
+    in_target = surface_patches(surface)[pix[:, 0], pix[:, 1]] & above
     seg = Segmentation(plane, None, [], int(target_mask.sum()), int(in_target.sum()), tuple(depth.shape),
                        target_surface=surface)
     seg.target = _target_observation(seg, world[in_target], pix[in_target], target_mask, K, T_world_camera, config,
@@ -347,12 +347,12 @@ def _mark_occluders(seg: Segmentation, target_mask: np.ndarray, z_cam: np.ndarra
 
 
 def _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion) -> np.ndarray:
-    """(H, W) bool: target mask pixels (full resolution) whose depth lies above the table, in patches."""
+    """(H, W) bool: target mask pixels (full resolution) whose depth lies above the table."""
     pts, _, pix = depth_to_cloud(np.where(target_mask, depth, 0), K, depth_scale, distortion=distortion)
     above = plane.height(apply(T_world_camera, pts)) > config.min_height_m
     returns = np.zeros(depth.shape, bool)
     returns[pix[above, 0], pix[above, 1]] = True
-    return surface_patches(returns, int(np.count_nonzero(target_mask)))
+    return returns
 
 
 def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, config,

@@ -15,7 +15,8 @@ import numpy as np
 
 from core.errors import PerceptionError
 
-SURFACE_MIN_PX = 9  # a connected surface this large at least ...
+SURFACE_PATCH_PX = 3  # the target's points: its depth in patches this wide
+SURFACE_MIN_PX = 9  # transparency: a connected surface this large at least ...
 SURFACE_MIN_SHARE = 0.15  # ... and this share of the target's mask (glass's largest mixed-return cluster: ~2-13 %)
 
 
@@ -53,16 +54,25 @@ def box_iou(a, b) -> float:
     return inter / float(area(a) + area(b) - inter)
 
 
-def surface_patches(returns: np.ndarray, region_px: int | None = None) -> np.ndarray:
-    """Pixels (H, W bool) of ``returns`` in connected surfaces: 8-connected regions of at least
-    SURFACE_MIN_PX pixels and SURFACE_MIN_SHARE of ``region_px`` (the target's mask; all returns
-    when None).
+def surface_patches(returns: np.ndarray) -> np.ndarray:
+    """Pixels (H, W bool) of ``returns`` that lie in patches of at least SURFACE_PATCH_PX squared: a
+    morphological opening. The target's points keep these: it drops the flying pixels along its
+    silhouette and glass's scattered glass/background mixes (a real ToF camera's multipath through it)."""
+    from scipy.ndimage import binary_opening
 
-    A surface returns depth in connected regions, thin ones included (a cup's rim seen from
-    above is a ring one or two pixels wide around an interior that reads near the table).
-    Glass returns a glass/background mix at a sparse scatter (a real ToF camera's multipath
-    through it; ~20 % of its pixels here), whose largest 8-connected cluster stays a few per
-    cent of the region (below the site-percolation density of 0.41, clusters stay small).
+    square = np.ones((SURFACE_PATCH_PX, SURFACE_PATCH_PX), bool)
+    return binary_opening(np.asarray(returns, bool), structure=square)
+
+
+def connected_surface(returns: np.ndarray, region_px: int) -> np.ndarray:
+    """Pixels (H, W bool) of ``returns`` in connected surfaces: 8-connected regions of at least
+    SURFACE_MIN_PX pixels and SURFACE_MIN_SHARE of ``region_px`` (the target mask's size).
+
+    A surface returns depth in connected regions, thin ones included: a cup's rim seen from above
+    is a ring one or two pixels wide (an opening erases it) around a floor that reads near the
+    table. Glass returns its glass/background mixes at a sparse scatter (~20 % of its pixels
+    here), whose largest 8-connected cluster stays a few per cent of the region (below the
+    site-percolation density of 0.41, clusters stay small).
     """
     from scipy.ndimage import label
 
@@ -70,9 +80,7 @@ def surface_patches(returns: np.ndarray, region_px: int | None = None) -> np.nda
     labels, count = label(returns, structure=np.ones((3, 3), bool))
     if not count:
         return returns
-    sizes = np.bincount(labels.ravel())
-    floor = max(SURFACE_MIN_PX, SURFACE_MIN_SHARE * (np.count_nonzero(returns) if region_px is None else region_px))
-    keep = sizes >= floor
+    keep = np.bincount(labels.ravel()) >= max(SURFACE_MIN_PX, SURFACE_MIN_SHARE * region_px)
     keep[0] = False
     return keep[labels]
 
@@ -84,7 +92,7 @@ def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: f
     ``surface`` (H, W bool): the mask pixels whose depth lies above the table
     (``Segmentation.target_surface``): glass returns the table behind it, which is not
     the target's depth. Without it every reading counts. Either way only connected surfaces count
-    (``surface_patches``), not glass's scattered mixed returns.
+    (``connected_surface``), not glass's scattered mixed returns.
     """
     target_mask = np.asarray(target_mask, bool)
     if target_mask.shape != np.shape(depth):
@@ -93,6 +101,6 @@ def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: f
     if colour_box is None:
         raise PerceptionError("the target mask is empty: transparency needs the target in view")
     returns = np.asarray(depth) > 0 if surface is None else np.asarray(surface, bool)
-    depth_box = mask_box(surface_patches(target_mask & returns, int(np.count_nonzero(target_mask))))
+    depth_box = mask_box(connected_surface(target_mask & returns, int(np.count_nonzero(target_mask))))
     iou = box_iou(colour_box, depth_box)
     return TransparencyResult(iou, iou < threshold, colour_box, depth_box, threshold)
