@@ -468,6 +468,10 @@ class ExplorationConfig(Section):
     budget_touches: Annotated[int, Field(ge=0)] = 5
     budget_views_transparent: Annotated[int, Field(ge=0)] = 0
     budget_touches_transparent: Annotated[int, Field(ge=0)] = 20
+    # A top view after the touches tells whether one pushed the target unfelt (a bare finger edge met
+    # it): "flag" records it in the result and the report and goes on; "retry" fails the phase (the
+    # supervisor retries it on the target where it now stands, then holds).
+    on_target_moved: Literal["flag", "retry"] = "flag"
     score_rays_per_view: Annotated[int, Field(ge=16)] = 900  # virtual beams per view when scoring
     # Gains count each cell's entropy times its weight of belonging to the target's region
     # (perception/target_region.py): 1 in the target segment's box, a Gaussian fall-off of this

@@ -96,6 +96,9 @@ def markdown(report: dict) -> str:
         still = " (still ambiguous: " + amb["final_reason"] + ")" if amb["final_ambiguous"] else ""
         lines += ["", f"Ambiguity: the estimate sent the cycle back to explore {amb['rounds']} time(s) "
                       f"(at most {amb['max_rounds']}); the answer is {amb['final_estimate']}'s{still}."]
+    moved = [r for r in report["results"] if r.get("target_moved")]
+    if moved:
+        lines += ["", "Target moved: " + "; ".join(f"{r['phase']}: {r['reason']}" for r in moved)]
     holds = cycle["holds"]
     lines += ["", f"Holds: {len(holds)}" + "".join(f"\n- {h['reason']}" for h in holds)]
     truth = report.get("ground_truth")

@@ -14,14 +14,19 @@ Depth noise and the per-capture offset of the camera (a few mm) stay well under 
 1 cm that counts as disturbed.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial import cKDTree
+
+from core.errors import PerceptionError
 
 ICP_ITERATIONS = 80  # point-to-point: a flat top slides only by its edges' pull, so it takes a few dozen
 TRIM_M = 0.03  # pairs further apart than this (new occlusion, a neighbour's mixed pixels) do not pull
 MAX_POINTS = 4000  # subsample for speed; the estimate does not need every pixel
 MIN_POINTS = 50  # fewer seen points (a sliver beside a lid, a specular target's scattered returns) judge nothing
 GONE_SHARE = 0.3  # under this share of earlier points with a current one within TRIM_M, the target left
+VACATED_MAX = 0.5  # share of the target's earlier pixels left by it (not covered by anything) that says it moved
 OCCLUDED_M = 0.01  # a pixel now this much nearer the camera than the target was there: something moved in front
 
 
@@ -78,3 +83,34 @@ def vacated_share(mask_before: np.ndarray, mask_now: np.ndarray, depth_before_m:
     covered = (depth_now_m > 0) & (depth_before_m > 0) & (depth_now_m < depth_before_m - OCCLUDED_M)
     vacated = before & ~np.asarray(mask_now, bool) & ~covered
     return float(vacated.sum() / before.sum())
+
+
+class TargetMoved(PerceptionError):
+    """The target was seen to move during a phase that must leave it where it is (an unfelt push)."""
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """The target in one top view: its points (N, 3, world m) and their pixels (N, 2, row col), the
+    view's depth image (m, 0: no return) and the target's mask. Sightings compare only from one
+    camera pose (the top view's)."""
+
+    points: np.ndarray
+    pixels: np.ndarray
+    depth_m: np.ndarray
+    mask: np.ndarray
+
+    def motion_to(self, now: "Sighting") -> tuple[float, float]:
+        """(shift m, vacated share) from this sighting to ``now``: ``target_shift_m`` of the earlier
+        points not now hidden behind something, and ``vacated_share``; NaN where either cannot judge."""
+        shift = target_shift_m(unoccluded(self.points, self.pixels, self.depth_m, now.depth_m), now.points)
+        return shift, vacated_share(self.mask, now.mask, self.depth_m, now.depth_m)
+
+    def moved(self, now: "Sighting", limit_m: float) -> str:
+        """Why the target counts as moved between the two sightings ('' when it does not)."""
+        shift, vacated = self.motion_to(now)
+        if np.isfinite(vacated) and vacated > VACATED_MAX:
+            return f"the target left {vacated:.0%} of where it was seen"
+        if np.isfinite(shift) and shift > limit_m:
+            return f"the target moved {shift * 1000:.0f} mm (limit {limit_m * 1000:.0f} mm)"
+        return ""

@@ -69,32 +69,43 @@ def pad_specs(gripper: GripperConfig, sensors: list[TactileSensorConfig], openin
             taxels, normals = pad_taxels(pad, gripper.finger)
             dense = _densified(pad, sample_pitch_m)
             samples, _ = pad_taxels(dense, gripper.finger)
+            bare = apply(T_gf, bare_face(pad, gripper.finger, sample_pitch_m))
+            if pad.face == "tip":  # the other finger's tip comes down beside it, felt by nothing
+                other = "right" if sensor.finger == "left" else "left"
+                bare = np.vstack([bare, apply(T_gripper_finger(gripper, other, opening_m),
+                                              tip_face(gripper.finger, sample_pitch_m))])
             specs.append(PadSpec(sensor.name, pad.name, pad.face, apply(T_gf, taxels.mean(axis=0)[None])[0],
-                                 T_gf[:3, :3] @ normals[0], apply(T_gf, samples),
-                                 apply(T_gf, bare_face(pad, gripper.finger, sample_pitch_m))))
+                                 T_gf[:3, :3] @ normals[0], apply(T_gf, samples), bare))
     return specs
 
 
 def bare_face(pad: PadLayout, finger, pitch_m: float) -> np.ndarray:
-    """(Q,3) samples (finger frame) of the pad's finger face beyond the pad's ends, across its width.
+    """(Q,3) samples (finger frame) of the pad's finger face off the pad: its ends and the strips beside it.
 
     A side touch's finger hangs 6.5 cm long with a 2.8 cm pad in its middle: on a bottle's
     shoulder its bare lower end meets the wider body first and pushes it over unfelt. The
-    strips beside the pad are left out: on a convex surface the pad's middle meets it first."""
+    strips beside the pad (the 32 mm finger carries a 19 mm XELA pad) meet a mug's handle or
+    a neighbouring edge first just as well; on a convex surface the pad's middle meets it
+    first, so they cost nothing there."""
     half_w, half_l = finger.width / 2, finger.length / 2
     if pad.face == "tip":  # rows along the width (x), cols across the thickness (y), at z = length / 2
-        a = np.arange(-half_w, half_w + 1e-9, pitch_m)
-        b = np.arange(-finger.thickness, 1e-9, pitch_m)
-        A, B = np.meshgrid(a, b, indexing="ij")
-        off = np.abs(A - pad.centre_offset_m[0]) > pad.rows * pad.pitch_m / 2
-        return np.column_stack([A[off], B[off], np.full(off.sum(), half_l)])
-    half_pad_w = pad.cols * pad.pitch_m / 2
-    x = pad.centre_offset_m[1] + np.arange(-half_pad_w, half_pad_w + 1e-9, pitch_m)
+        tip = tip_face(finger, pitch_m)
+        return tip[np.abs(tip[:, 0] - pad.centre_offset_m[0]) > pad.rows * pad.pitch_m / 2]
+    x = np.arange(-half_w, half_w + 1e-9, pitch_m)
     z = np.arange(-half_l, half_l + 1e-9, pitch_m)
     X, Z = np.meshgrid(x, z, indexing="ij")
-    off = np.abs(Z - pad.centre_offset_m[0]) > pad.rows * pad.pitch_m / 2
+    off = ((np.abs(Z - pad.centre_offset_m[0]) > pad.rows * pad.pitch_m / 2)
+           | (np.abs(X - pad.centre_offset_m[1]) > pad.cols * pad.pitch_m / 2))
     y = 0.0 if pad.face == "inner" else -finger.thickness
     return np.column_stack([X[off], np.full(off.sum(), y), Z[off]])
+
+
+def tip_face(finger, pitch_m: float) -> np.ndarray:
+    """(Q,3) samples (finger frame) over a whole fingertip face."""
+    a = np.arange(-finger.width / 2, finger.width / 2 + 1e-9, pitch_m)
+    b = np.arange(-finger.thickness, 1e-9, pitch_m)
+    A, B = np.meshgrid(a, b, indexing="ij")
+    return np.column_stack([A.ravel(), B.ravel(), np.full(A.size, finger.length / 2)])
 
 
 def _densified(pad: PadLayout, pitch_m: float) -> PadLayout:
@@ -132,11 +143,18 @@ def gripper_pose(pad: PadSpec, start: np.ndarray, direction: np.ndarray) -> np.n
     return make_T(R, start - R @ pad.centre)
 
 
-def approach_lines(lo, hi, grid_m: float, standoff_m: float, min_height_m: float):
-    """(kind, start, direction, travel) of the seed's touch grid around the region box ``[lo, hi]``."""
+def approach_lines(lo, hi, grid_m: float, standoff_m: float, min_height_m: float, axis_xy=None):
+    """(kind, start, direction, travel) of the seed's touch grid around the region box ``[lo, hi]``.
+
+    Side lines aim at the vertical axis through ``axis_xy`` (the target's seen body; default the box
+    centre): a mug's handle moves its box centre 15 mm off the body's axis, and a line aimed off the
+    axis of a round body meets it under the finger's bare edge, not the pad, and slides it away."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     axis = 0.5 * (lo + hi)
-    start_radius = 0.5 * np.hypot(*(hi - lo)[:2]) + standoff_m
+    if axis_xy is not None:
+        axis[:2] = axis_xy
+    corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
+    start_radius = float(np.linalg.norm(corners - axis[:2], axis=1).max()) + standoff_m
     mean_radius = 0.25 * ((hi - lo)[0] + (hi - lo)[1])
     n_az = max(8, int(round(2 * np.pi * mean_radius / grid_m)))
     lines = []
@@ -155,8 +173,9 @@ def approach_lines(lo, hi, grid_m: float, standoff_m: float, min_height_m: float
 def touch_candidates(lo, hi, pads: list[PadSpec], *, gripper: GripperConfig, opening_m: float, model,
                      T_world_base: np.ndarray, T_tool0_gripper: np.ndarray, q_seed: np.ndarray,
                      obstacle_points: np.ndarray, clearance_m: float, grid_m: float, standoff_m: float,
-                     rise_m: float = 0.12, envelope=None) -> list[TouchCandidate]:
+                     rise_m: float = 0.12, envelope=None, axis_xy=None) -> list[TouchCandidate]:
     """Every grid line x pad that is clear of the other objects and the table and reachable by the UR5.
+    ``axis_xy``: where side lines aim (``approach_lines``).
 
     ``envelope`` (the arm's ``planning.envelope.Envelope``): when given, the arm's whole body at the
     pose above, the start and the end must pass it too, so the safety envelope never refuses a
@@ -167,7 +186,7 @@ def touch_candidates(lo, hi, pads: list[PadSpec], *, gripper: GripperConfig, ope
     table = (table_box(top_z_m=0.0).expressed_in(T_base_world),)
     min_height = gripper.finger.length / 2 + clearance_m + PATH_STEP_M
     kept = []
-    for kind, start, direction, travel in approach_lines(lo, hi, grid_m, standoff_m, min_height):
+    for kind, start, direction, travel in approach_lines(lo, hi, grid_m, standoff_m, min_height, axis_xy):
         for pad in pads:
             if (kind == "top") != (pad.face == "tip"):
                 continue

@@ -46,6 +46,7 @@ class ExplorationTarget:
     box_lo: np.ndarray | None = None
     box_hi: np.ndarray | None = None
     category: str | None = None  # the job's category: active_pose reconstructs and registers it
+    axis_xy: np.ndarray | None = None  # the vertical axis side touches aim at (None: the region's centre)
 
     def target_box(self, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
         if self.box_lo is not None and self.box_hi is not None:
@@ -211,7 +212,8 @@ def _candidates(dev: ExplorationDevices, target: ExplorationTarget, grid: Occupa
                                model=dev.ur5.model, T_world_base=dev.T_world_ur5_base,
                                T_tool0_gripper=dev.T_tool0_gripper, q_seed=dev.ur5.joint_state().q,
                                obstacle_points=target.obstacle_points, clearance_m=ex.touch_clearance_m,
-                               grid_m=ex.touch_grid_m, standoff_m=ex.touch_standoff_m, envelope=dev.ur5.envelope)
+                               grid_m=ex.touch_grid_m, standoff_m=ex.touch_standoff_m, envelope=dev.ur5.envelope,
+                               axis_xy=target.axis_xy)
     return views, touches
 
 
@@ -234,8 +236,10 @@ def exploration_target(seg, config, selector, *, transparent: bool) -> Explorati
     lo, hi = box_lo - margin, box_hi + margin
     lo[2] = max(lo[2], 0.0)  # the table top bounds the region from below
     others = [o.points for o in seg.objects if o.has_depth and len(o.points)]
+    # The median of its seen points: a handle or a spout is a small share of what the top view sees.
+    axis_xy = np.median(obs.points[:, :2], axis=0) if obs.has_depth and len(obs.points) else None
     return ExplorationTarget(lo, hi, bool(transparent), lambda frame: selector.mask(frame.colour),
-                             np.vstack(others) if others else np.zeros((0, 3)), box_lo, box_hi)
+                             np.vstack(others) if others else np.zeros((0, 3)), box_lo, box_hi, axis_xy=axis_xy)
 
 
 class ExplorePhase:
@@ -250,17 +254,17 @@ class ExplorePhase:
         ctx.checkpoint()
 
     def run(self, ctx) -> dict:
-        from controller.phases.declutter.run import move_to_top_view, observe
         from controller.phases.devices import declutter_devices, exploration_devices
+        from controller.phases.target_watch import check_still, top_view
+        from perception.target_motion import TargetMoved
         from core.errors import PerceptionError
         from perception.target_selector import make_target_selector
 
         cell = ctx.devices
         config = cell.config
         view = declutter_devices(cell)
-        move_to_top_view(view, config)
         selector = make_target_selector(config.declutter.target_selector, view.target_mask_source)
-        _, _, _, seg = observe(view, config, selector)
+        before, seg = top_view(view, config, selector)
         if seg.target is None:
             raise PerceptionError("explore: the target is not in the top view; check the scene or the target selector")
         transparent = bool(ctx.results.get("declutter", {}).get("transparent_target") or False)
@@ -271,6 +275,14 @@ class ExplorePhase:
 
         result = run_exploration(exploration_devices(cell), target, rng=np.random.default_rng(self.seed),
                                  on_step=on_step)
+        moved = ""
+        if any(s.kind == "touch" for s in result.steps):
+            try:
+                check_still(view, config, selector, before, "exploration")
+            except TargetMoved as exc:
+                if config.exploration.on_target_moved == "retry":  # explored again where it stands now
+                    raise
+                moved = str(exc)
         cloud = result.cloud
         ctx.record.write_array(self.name, "cloud.npy", cloud.points)
         ctx.record.write_array(self.name, "normals.npy", cloud.normals)
@@ -278,7 +290,8 @@ class ExplorePhase:
         return {"points": len(cloud), "views": sum(s.kind == "view" for s in result.steps),
                 "touches": sum(s.kind == "touch" for s in result.steps), "stopped": result.stopped,
                 "refused": {"views": result.refused_views, "touches": result.refused_touches},
-                "transparent": transparent, "region_lo": target.region_lo, "region_hi": target.region_hi}
+                "transparent": transparent, "region_lo": target.region_lo, "region_hi": target.region_hi,
+                **({"target_moved": True, "reason": moved} if moved else {})}
 
     def exit(self, ctx) -> None:
         pass

@@ -20,6 +20,7 @@ import numpy as np
 from controller.phases.estimate import model_in_metres
 from controller.phases.rounds import round_name, skipped
 from core.errors import PerceptionError
+from perception.target_motion import TargetMoved
 from perception.registration import Hypothesis, touch_information
 from perception.registration.discrimination import contact_radius_of
 
@@ -49,7 +50,12 @@ class SeparatingTouchesPhase:
         model = model_in_metres(ctx.record, self.previous["reconstruct"])
         cloud = ctx.record.read_array(self.previous["explore"], "cloud.npy")
         normals = ctx.record.read_array(self.previous["explore"], "normals.npy")
-        touched = self._touch(ctx, model, hypotheses, cloud)
+        try:
+            touched = self._touch(ctx, model, hypotheses, cloud)
+        except TargetMoved as moved:  # the round's contacts and the earlier cloud no longer agree
+            return {"skipped": True, "target_moved": True,
+                    "reason": f"{moved}; the loop ends on {self.previous['estimate']}'s answer, which is of the "
+                              "target where it stood before"}
         contacts = [c for _, outcome in touched for c in outcome.contacts]
         if contacts:  # surface normals face the finger, as in the explore phase
             cloud = np.vstack([cloud, *(c.points for c in contacts)])
@@ -67,7 +73,7 @@ class SeparatingTouchesPhase:
         from controller.phases.explore_actions import TouchRefused, execute_touch, prepare_touching
 
         config = ctx.devices.config
-        dev, target = _devices_and_target(ctx)
+        dev, target, watch = _devices_and_target(ctx)
         grid = _grid(config, target)
         opening = prepare_touching(dev)
         candidates = _touch_candidates(dev, target, grid, opening)
@@ -95,6 +101,8 @@ class SeparatingTouchesPhase:
             done.append(({"index": int(index), "disagreement_m": round(float(scores[index]), 5),
                           "contacted": bool(outcome.contacted),
                           "new_points": sum(len(c) for c in outcome.contacts)}, outcome))
+        if done:
+            watch(f"{self.name}'s touches")
         return done
 
     def exit(self, ctx) -> None:
@@ -102,21 +110,22 @@ class SeparatingTouchesPhase:
 
 
 def _devices_and_target(ctx):
-    """The exploration devices and the target found again in a top view (world frame, m)."""
-    from controller.phases.declutter.run import move_to_top_view, observe
+    """The exploration devices, the target found again in a top view (world frame, m), and
+    ``watch(during)``: the top view again, ``TargetMoved`` when the target left it."""
     from controller.phases.devices import declutter_devices, exploration_devices
     from controller.phases.explore import exploration_target
+    from controller.phases.target_watch import check_still, top_view
     from perception.target_selector import make_target_selector
 
     cell = ctx.devices
     view = declutter_devices(cell)
-    move_to_top_view(view, cell.config)
     selector = make_target_selector(cell.config.declutter.target_selector, view.target_mask_source)
-    _, _, _, seg = observe(view, cell.config, selector)
+    before, seg = top_view(view, cell.config, selector)
     if seg.target is None:
         raise PerceptionError("the target is not in the top view any more; check the scene (did a touch move it?)")
     transparent = bool(ctx.results.get("explore", {}).get("transparent"))
-    return exploration_devices(cell), exploration_target(seg, cell.config, selector, transparent=transparent)
+    watch = lambda during: check_still(view, cell.config, selector, before, during)  # noqa: E731
+    return exploration_devices(cell), exploration_target(seg, cell.config, selector, transparent=transparent), watch
 
 
 def _grid(config, target):
@@ -136,4 +145,5 @@ def _touch_candidates(dev, target, grid, opening: float) -> list:
                             model=dev.ur5.model, T_world_base=dev.T_world_ur5_base,
                             T_tool0_gripper=dev.T_tool0_gripper, q_seed=dev.ur5.joint_state().q,
                             obstacle_points=target.obstacle_points, clearance_m=ex.touch_clearance_m,
-                            grid_m=ex.touch_grid_m, standoff_m=ex.touch_standoff_m, envelope=dev.ur5.envelope)
+                            grid_m=ex.touch_grid_m, standoff_m=ex.touch_standoff_m, envelope=dev.ur5.envelope,
+                            axis_xy=target.axis_xy)

@@ -30,13 +30,12 @@ from core.polygons import intersection_area, polygon_area
 from core.transforms import invert, look_at
 from perception.declutter_graph import build_graph, graph_to_json, largest_first_removals, lying_on, plan_removals
 from perception.segmentation import Segmentation, segment_top_view
-from perception.target_motion import MIN_POINTS, target_shift_m, unoccluded, vacated_share
+from perception.target_motion import MIN_POINTS, VACATED_MAX, Sighting
 from perception.target_selector import TargetSelector, make_target_selector
 from perception.transparency import assess_transparency
 from planning.declutter_actions import RETRIES_PER_KIND, ActionContext, plan_removal
 
 POLICIES = ("graph", "largest_first")
-VACATED_MAX = 0.5  # share of the target's earlier pixels left by it (not covered by anything) that says it moved
 SAME_OBJECT_OVERLAP = 0.5  # footprint overlap (of the smaller) that says "the object acted on is still there"
 
 
@@ -134,7 +133,7 @@ class _Round:
         self.views = 0
         self.selector: TargetSelector | None = None
         self.checked: dict = {}
-        self.target_points = None  # (points world m, pixels, depth m) of the target in the reference view
+        self.target_points: Sighting | None = None  # the target in the reference view
 
     def context(self) -> ActionContext:
         c = self.config
@@ -185,17 +184,15 @@ class _Round:
         """Compare the target's points with the last view that showed enough of them (the target should
         never move, so any earlier view is a reference), leaving out those now hidden behind something
         nearer the camera; a shift over the limit ends the phase held."""
-        previous, mask = self.target_points, np.asarray(mask, bool)
+        previous, now = self.target_points, Sighting(seg.target.points, seg.target.pixels, depth_m, np.asarray(mask, bool))
         if previous is None or len(seg.target.points) >= MIN_POINTS:
-            self.target_points = (seg.target.points, seg.target.pixels, depth_m, mask)
+            self.target_points = now
         if previous is None or not self.history:
             return
-        points, pixels, depth_before, mask_before = previous
-        shift = target_shift_m(unoccluded(points, pixels, depth_before, depth_m), seg.target.points)
+        shift, vacated = previous.motion_to(now)
         record = self.history[-1][1]
         record.target_shift_m = shift
         limit = self.config.declutter.target_motion_limit_m
-        vacated = vacated_share(mask_before, mask, depth_before, depth_m)
         if np.isfinite(vacated) and vacated > VACATED_MAX:
             raise _Ended(Outcome.HELD, f"the target left {vacated:.0%} of where it was seen before action "
                                        f"{record.index} ({record.kind} {record.name}): it moved; the cell stops "
