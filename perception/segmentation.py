@@ -38,6 +38,7 @@ UNSEEN_MAX_HEIGHT_M = 0.30  # an object without depth stands at most this tall (
 OCCLUSION_RING_PX = 2  # how far around the target's mask an occluder's pixels are looked for
 OCCLUSION_MIN_PX = 3
 TABLE_TINT_TOLERANCE = 0.5  # of colour_tolerance: a transparent object's tint over the table
+TOP_BAND_M = 0.01  # the target's returns this close to its top give its body's axis
 MIN_TARGET_DEPTH_POINTS = 3  # a mostly covered target is still placed from the sliver that shows
 
 
@@ -94,6 +95,7 @@ class Segmentation:
     image_shape: tuple[int, int] = (0, 0)
     notes: list[str] = field(default_factory=list)
     target_surface: np.ndarray | None = None  # (H, W) bool: target mask pixels whose depth lies above the table
+    target_axis_xy: np.ndarray | None = None  # (2,) world m: its body's vertical axis (``_body_axis_xy``)
 
     @property
     def all_objects(self) -> list[ObjectObservation]:
@@ -257,10 +259,10 @@ def segment_top_view(depth: np.ndarray, colour: np.ndarray, K: np.ndarray, depth
     plane = fit_table_plane(world, threshold_m=config.plane_threshold_m, iterations=config.plane_iterations)
     above = plane.height(world) > config.min_height_m
     target_mask = np.zeros(depth.shape, bool) if target_mask is None else np.asarray(target_mask, bool)
-    surface = _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion)
+    surface, axis_xy = _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion)
     in_target = surface_patches(surface)[pix[:, 0], pix[:, 1]] & above
     seg = Segmentation(plane, None, [], int(target_mask.sum()), int(in_target.sum()), tuple(depth.shape),
-                       target_surface=surface)
+                       target_surface=surface, target_axis_xy=axis_xy)
     seg.target = _target_observation(seg, world[in_target], pix[in_target], target_mask, K, T_world_camera, config,
                                      distortion)
     rest = above & ~target_mask[pix[:, 0], pix[:, 1]]
@@ -346,13 +348,28 @@ def _mark_occluders(seg: Segmentation, target_mask: np.ndarray, z_cam: np.ndarra
             obs.covers_target = bool(np.nanmedian(z) < target_z)
 
 
-def _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion) -> np.ndarray:
-    """(H, W) bool: target mask pixels (full resolution) whose depth lies above the table."""
+def _target_surface(depth, target_mask, K, depth_scale, T_world_camera, plane, config, distortion):
+    """((H, W) bool, (2,) or None): target mask pixels (full resolution) whose depth lies above the
+    table, and the target body's axis from them (``_body_axis_xy``)."""
     pts, _, pix = depth_to_cloud(np.where(target_mask, depth, 0), K, depth_scale, distortion=distortion)
-    above = plane.height(apply(T_world_camera, pts)) > config.min_height_m
+    world = apply(T_world_camera, pts)
+    heights = plane.height(world)
+    above = heights > config.min_height_m
     returns = np.zeros(depth.shape, bool)
     returns[pix[above, 0], pix[above, 1]] = True
-    return returns
+    return returns, _body_axis_xy(world[above], heights[above])
+
+
+def _body_axis_xy(world: np.ndarray, heights: np.ndarray) -> np.ndarray | None:
+    """(2,) world xy of the target body's vertical axis: the middle of the xy extent of its returns
+    within TOP_BAND_M of its top (99th percentile of heights), or None without returns. Its rim, cap
+    or top face is centred on the axis; its points are not: a top view sees an open container's
+    far inner wall most (the median of a mug's points lay 32 mm off its axis), the 3 px patches
+    erase its near rim (one or two pixels wide), and a handle or a spout widens its box."""
+    if len(heights) < MIN_TARGET_DEPTH_POINTS:
+        return None
+    top = world[heights >= np.percentile(heights, 99) - TOP_BAND_M, :2]
+    return 0.5 * (top.min(axis=0) + top.max(axis=0))
 
 
 def _target_observation(seg, points, pixels, target_mask, K, T_world_camera, config,

@@ -236,8 +236,7 @@ def exploration_target(seg, config, selector, *, transparent: bool) -> Explorati
     lo, hi = box_lo - margin, box_hi + margin
     lo[2] = max(lo[2], 0.0)  # the table top bounds the region from below
     others = [o.points for o in seg.objects if o.has_depth and len(o.points)]
-    # The median of its seen points: a handle or a spout is a small share of what the top view sees.
-    axis_xy = np.median(obs.points[:, :2], axis=0) if obs.has_depth and len(obs.points) else None
+    axis_xy = seg.target_axis_xy if obs.has_depth else None
     return ExplorationTarget(lo, hi, bool(transparent), lambda frame: selector.mask(frame.colour),
                              np.vstack(others) if others else np.zeros((0, 3)), box_lo, box_hi, axis_xy=axis_xy)
 

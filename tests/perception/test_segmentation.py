@@ -110,6 +110,19 @@ def test_an_open_mug_seen_from_above_is_judged_by_its_material(material):
         assert result.iou > 0.75
 
 
+def test_an_open_mugs_body_axis_comes_from_its_rim_not_its_points_or_box():
+    # Side touches aim at this axis. The top view sees the mug's far inner wall most and a handle
+    # widens its box: the median of its points lay 32 mm off the axis, and a line aimed there met the
+    # wall under the finger's bare edge and slid the mug away unfelt.
+    config = sim_config()
+    cell = cell_with(config, mug_target("opaque"))
+    frame, T_wc, truth = top_view(cell, config)
+    seg, _ = segment(config, frame, T_wc, truth)
+    axis = cell.world.target.T_world_object[:2, 3]
+    assert np.linalg.norm(seg.target_axis_xy - axis) < 0.006
+    assert np.linalg.norm(np.median(seg.target.points[:, :2], axis=0) - axis) > 0.01  # what it replaced
+
+
 def test_bad_input_names_the_problem():
     with pytest.raises(PerceptionError, match="table plane needs"):
         fit_table_plane(np.zeros((2, 3)), threshold_m=0.005, iterations=10)
