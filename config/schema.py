@@ -468,8 +468,8 @@ class ExplorationConfig(Section):
     budget_touches: Annotated[int, Field(ge=0)] = 5
     budget_views_transparent: Annotated[int, Field(ge=0)] = 0
     budget_touches_transparent: Annotated[int, Field(ge=0)] = 20
-    # A top view after the touches tells whether one pushed the target unfelt (a bare finger edge met
-    # it): "flag" records it in the result and the report and goes on; "retry" fails the phase (the
+    # A top view after the touches tells whether one pushed the target unfelt (no taxel crossed
+    # tau_f): "flag" records it in the result and the report and goes on; "retry" fails the phase (the
     # supervisor retries it on the target where it now stands, then holds).
     on_target_moved: Literal["flag", "retry"] = "flag"
     score_rays_per_view: Annotated[int, Field(ge=16)] = 900  # virtual beams per view when scoring

@@ -53,9 +53,11 @@ CARRY_CLEARANCE_M = 0.01  # a carried object's lowest possible point passes this
 TRANSIT_CLEARANCE_M = 0.05  # joint-space moves start and end with the fingertips this far above every object seen
 JOINT_PATH_SAMPLES = 16  # a joint-space move is checked at this many configurations along it
 LID_BITE_M = 0.003  # sweeping a flat object off the target, the fingertips are this far below its seen level
-# A flat top on something other than the target is pinched this far below its seen level at most (the
-# grip a shallow grasp keeps, MIN_GRIP_M): a top view reads flat tops 1-3 mm high (depth noise through the
-# 3x3 median), so a 3 mm bite closes on air (a bottle's cap, segmented apart from its body, 10 misses).
+# A flat top is pinched this far below its seen level at most (the grip a shallow grasp keeps,
+# MIN_GRIP_M), over the target no lower than its own seen bottom: a top view reads flat tops 1-3 mm
+# high (depth noise through the 3x3 median), and the simulated jaws slide over an edge they overlap by
+# 4 mm or less (a can's, a cap's), so a 3 mm bite closed on air (a bottle's cap, 10 misses; a can read
+# as lying on the target, then the closed fingers inside its top edge protective-stopped the UR5).
 LID_GRIP_M = 0.012
 RETRIES_PER_KIND = 2  # a grasp or push that failed this often at one place is not tried there again
 FLAT_MIN_SHARE = 0.6  # an object on the target is swept off only when this share of its seen points lies at one level
@@ -225,8 +227,8 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
     ``overlap_height_margin_m`` higher (the graph's overlap rule), or when it is seen covering the target.
     What it lies on is hidden under it, so the fingertips stay above the seen tops of what it lies on (plus
     a finger margin) and above its own seen bottom; a flat object (a lid: ``FLAT_MIN_SHARE`` of its seen
-    surface at one level) is pinched by its edge (``pinch`` True), ``LID_BITE_M`` under its level over the
-    target, down to ``LID_GRIP_M`` under it over anything else."""
+    surface at one level) is pinched by its edge (``pinch`` True), at least ``LID_BITE_M`` under its level
+    and down to ``LID_GRIP_M`` under it (over the target not below its own seen bottom)."""
     under = [o for o in others if np.isfinite(o.height_m) and o.height_m + cfg.overlap_height_margin_m < obj.height_m
              and intersection_area(obj.footprint, o.footprint) >= cfg.min_overlap_area_m2]
     covers = target is not None and getattr(obj, "covers_target", False)
@@ -240,7 +242,12 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
     # Over the target (its true top may hide just under the flat object) the fingertips keep to the
     # shallow bite; over anything else they may go down to LID_GRIP_M, never below what it lies on.
     on_target = covers or any(getattr(o, "is_target", False) or o is target for o in under)
-    own = level - (LID_BITE_M if on_target else LID_GRIP_M) if flat else seen_bottom(obj)
+    if not flat:
+        own = seen_bottom(obj)
+    elif on_target:  # no lower than its seen bottom: the target's true top may hide just under it
+        own = max(level - LID_GRIP_M, seen_bottom(obj))
+    else:
+        own = level - LID_GRIP_M
     return max([own, *(t + FINGER_MARGIN_M for t in tops)]), flat, max(tops, default=0.0)
 
 

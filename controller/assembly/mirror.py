@@ -48,6 +48,7 @@ class ArmMirror:
         self.step_s = 0.0  # wall time of the last copy
         self._last_q: dict[int, np.ndarray] = {}
         self._last_t: float | None = None
+        self._copying = threading.Lock()  # the thread's copies and sync()'s do not interleave
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="arm-mirror", daemon=True)
 
@@ -62,6 +63,12 @@ class ArmMirror:
             self._thread.join(timeout_s)
 
     def step(self) -> None:
+        """Copy each moving arm; also from other threads, before the world acts on where an arm
+        stands (the jaws close where the driven arm arrived, not where the last periodic copy left it)."""
+        with self._copying:
+            self._step()
+
+    def _step(self) -> None:
         now = time.monotonic()
         wall_dt = 0.0 if self._last_t is None else now - self._last_t
         self._last_t = now

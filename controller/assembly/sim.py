@@ -136,6 +136,7 @@ class SimulatedCell(SimulatedWorld):
                         paced_in_wall_time=lambda: ur5_driver.streaming),
              MirrorLink(self.cell.panda, self.sim.panda)],
             self.sim.clock, world_lock=self.world_lock, time_scale=self.time_scale).start()
+        self.protocol.robotiq.before_jaws = self.mirror.step
 
     def recover(self) -> None:
         """Before a resume: bring back a child process that died (the simulated counterpart of the

@@ -83,6 +83,9 @@ class FakeRobotiq(PtyDevice):
         super().__init__(tick_hz, name="robotiq", link_path=link_path)
         self.config, self.touching, self.time_scale = config, touching, time_scale
         self.jaws, self.world_lock = jaws, world_lock
+        # Called before the jaws settle a goal: the simulated cell brings the world's arm to where the
+        # driven arm stands (its mirror copies every 10-15 ms; the goal follows the arm's arrival).
+        self.before_jaws: Callable[[], None] | None = None
         self._jaw_stop: tuple[float, bool] | None = None  # (width_m, on an object) of the jaws' last goal
         self.jaw_error = ""
         self._goal_id = 0  # a settling worker's result counts only for the goal it was started for
@@ -223,6 +226,8 @@ class FakeRobotiq(PtyDevice):
 
     def _settle(self, goal_id: int, width_m: float, speed_m_s: float, force_n: float) -> None:
         try:
+            if self.before_jaws is not None:
+                self.before_jaws()
             with self.world_lock:
                 status = self.jaws.move(width_m, speed_m_s, force_n)
         except CellError as exc:  # the jaws refused (not activated, outside limits): a latched fault

@@ -111,6 +111,18 @@ def test_a_flat_top_on_another_object_is_pinched_deep_enough_to_hold_it(ctx):
     assert plan is None or plan.detail["tip_z_m"] >= 0.26 + 0.004 - 1e-9
 
 
+def test_a_flat_top_seen_over_the_target_is_pinched_to_its_seen_bottom_not_3_mm(ctx):
+    # A can standing by the target, read as lying on it: its flat top was pinched 3 mm under its
+    # seen level (1 mm under its true one), the jaws slid over its edge, and the closed fingers inside
+    # its top protective-stopped the UR5 (make run, protocol stack). Its sides show down to 0.10 m.
+    target = box("target", (0.0, -0.05), (0.07, 0.07), 0.119)
+    target.is_target = True
+    can = covering(box("can", (0.0, 0.0), (0.06, 0.06), 0.152), bottom_m=0.10)
+    plan, why = plan_removal(can, [target], target, ctx)
+    assert plan is not None and plan.kind == "grasp", why
+    assert plan.detail["tip_z_m"] == pytest.approx(0.152 - 0.012, abs=1e-6)  # above the target's top + 4 mm
+
+
 def test_an_action_kind_spent_on_an_object_is_not_planned_again(ctx):
     b = box("b", (0.12, 0.0), (0.04, 0.09), 0.08)
     plan, why = plan_removal(b, [], None, ctx, spent=("grasp",))

@@ -89,3 +89,23 @@ def test_with_the_worlds_jaws_a_grasp_through_the_real_driver_carries_the_object
             assert np.linalg.norm(cell.world.object("grasped").T_world_object[:3, 3] - before) > 0.02
             status = gripper.move(config.gripper.stroke_m, 0.2, 60.0, timeout_s=5.0)
             assert cell.gripper.held is None and status.width_m == pytest.approx(config.gripper.stroke_m, abs=1e-3)
+
+
+def test_the_fake_robotiq_brings_the_world_up_to_date_before_its_jaws_settle_a_goal(cell):
+    """``before_jaws`` (the simulated cell's arm mirror) runs before the world's jaws move: a goal
+    sent on the arm's arrival closes where the driven arm stands, not where the mirror's last
+    periodic copy (10-15 ms earlier, mm higher) left the world's arm."""
+    with ProtocolCell(cell, time_scale=5.0, world_jaws=True) as fakes:
+        config = fakes.config()
+        finger = config.gripper.finger
+        z = config.gripper.finger_root_z_m + finger.length / 2
+        shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.05, size_y=BOX_WIDTH_M,
+                           size_z=0.05)
+        cell.world.objects.append(SimObject("grasped", "clutter", shape, "opaque", np.ones(3), np.eye(4)))
+        between_jaws = cell.T_world_gripper() @ make_T(np.eye(3), [0.0, 0.0, z - 0.025])
+        cell.world.set_pose("grasped", between_jaws @ make_T(np.eye(3), [0.3, 0.0, 0.0]))  # not yet there
+        fakes.robotiq.before_jaws = lambda: cell.world.set_pose("grasped", between_jaws)  # the catch-up copy
+        with RobotiqGripper(config.gripper) as gripper:
+            gripper.activate(timeout_s=2.0)
+            status = gripper.move(0.0, 0.2, 60.0, timeout_s=5.0)
+        assert status.object_detection == ObjectDetection.CONTACT_CLOSING and cell.gripper.held == "grasped"
