@@ -263,7 +263,8 @@ class ExplorePhase:
         config = cell.config
         view = declutter_devices(cell)
         selector = make_target_selector(config.declutter.target_selector, view.target_mask_source)
-        before, seg = top_view(view, config, selector)
+        before = top_view(view, config, selector)
+        seg = before.seg
         if seg.target is None:
             raise PerceptionError("explore: the target is not in the top view; check the scene or the target selector")
         transparent = bool(ctx.results.get("declutter", {}).get("transparent_target") or False)

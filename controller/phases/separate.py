@@ -50,12 +50,7 @@ class SeparatingTouchesPhase:
         model = model_in_metres(ctx.record, self.previous["reconstruct"])
         cloud = ctx.record.read_array(self.previous["explore"], "cloud.npy")
         normals = ctx.record.read_array(self.previous["explore"], "normals.npy")
-        try:
-            touched = self._touch(ctx, model, hypotheses, cloud)
-        except TargetMoved as moved:  # the round's contacts and the earlier cloud no longer agree
-            return {"skipped": True, "target_moved": True,
-                    "reason": f"{moved}; the loop ends on {self.previous['estimate']}'s answer, which is of the "
-                              "target where it stood before"}
+        touched, moved = self._touch(ctx, model, hypotheses, cloud)
         contacts = [c for _, outcome in touched for c in outcome.contacts]
         if contacts:  # surface normals face the finger, as in the explore phase
             cloud = np.vstack([cloud, *(c.points for c in contacts)])
@@ -66,10 +61,13 @@ class SeparatingTouchesPhase:
         ctx.record.write_json(self.name, "touches.json", records)
         return {"touches": len(records), "contacted": sum(r["contacted"] for r in records),
                 "points": len(cloud), "new_points": sum(r["new_points"] for r in records),
-                "ambiguity_reason": estimate.get("ambiguity_reason", ""), "hypotheses": len(pose["hypotheses"])}
+                "ambiguity_reason": estimate.get("ambiguity_reason", ""), "hypotheses": len(pose["hypotheses"]),
+                **({"target_moved": True, "reason": moved} if moved else {})}
 
-    def _touch(self, ctx, model: np.ndarray, hypotheses: list, cloud: np.ndarray) -> list[tuple[dict, object]]:
-        """Execute the best-separating touches; returns (record, TouchOutcome) per executed touch."""
+    def _touch(self, ctx, model: np.ndarray, hypotheses: list,
+               cloud: np.ndarray) -> tuple[list[tuple[dict, object]], str]:
+        """Execute the best-separating touches: ((record, TouchOutcome) per executed touch, why the
+        target counts as moved by them or ''), as the explore phase flags it (``on_target_moved``)."""
         from controller.phases.explore_actions import TouchRefused, execute_touch, prepare_touching
 
         config = ctx.devices.config
@@ -101,9 +99,15 @@ class SeparatingTouchesPhase:
             done.append(({"index": int(index), "disagreement_m": round(float(scores[index]), 5),
                           "contacted": bool(outcome.contacted),
                           "new_points": sum(len(c) for c in outcome.contacts)}, outcome))
+        moved = ""
         if done:
-            watch(f"{self.name}'s touches")
-        return done
+            try:
+                watch(f"{self.name}'s touches")
+            except TargetMoved as exc:
+                if config.exploration.on_target_moved == "retry":
+                    raise
+                moved = str(exc)
+        return done, moved
 
     def exit(self, ctx) -> None:
         pass
@@ -120,7 +124,8 @@ def _devices_and_target(ctx):
     cell = ctx.devices
     view = declutter_devices(cell)
     selector = make_target_selector(cell.config.declutter.target_selector, view.target_mask_source)
-    before, seg = top_view(view, cell.config, selector)
+    before = top_view(view, cell.config, selector)
+    seg = before.seg
     if seg.target is None:
         raise PerceptionError("the target is not in the top view any more; check the scene (did a touch move it?)")
     transparent = bool(ctx.results.get("explore", {}).get("transparent"))

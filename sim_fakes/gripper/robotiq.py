@@ -225,9 +225,12 @@ class FakeRobotiq(PtyDevice):
             self.gobj = 2 if on_object else 3
 
     def _settle(self, goal_id: int, width_m: float, speed_m_s: float, force_n: float) -> None:
-        try:
-            if self.before_jaws is not None:
+        if self.before_jaws is not None:
+            try:
                 self.before_jaws()
+            except Exception:  # noqa: BLE001 - a dead arm link: the world stays at its last copy (health holds the cell)
+                pass
+        try:
             with self.world_lock:
                 status = self.jaws.move(width_m, speed_m_s, force_n)
         except CellError as exc:  # the jaws refused (not activated, outside limits): a latched fault
