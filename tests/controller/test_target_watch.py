@@ -1,22 +1,31 @@
 """The touching phases' watch on the target: a top view before the touches and one after."""
 
+from contextlib import contextmanager
+
 import numpy as np
 import pytest
 
 from controller.phases.declutter.devices import sim_devices
 from controller.phases.target_watch import check_still, top_view
+from controller.safety import LimitViolation
 from perception.target_motion import TargetMoved
 from perception.target_selector import make_target_selector
 from tests.declutter_scenes import cell_with, sim_config, target_box
 
 
-def test_a_target_pushed_between_the_two_top_views_is_caught_and_a_still_one_is_not():
+@contextmanager
+def watching():
+    """(config, cell, declutter devices, selector, the first top view) of a lone target."""
     config = sim_config()
     cell = cell_with(config, target_box())
     with cell:
         view = sim_devices(cell, config)
         selector = make_target_selector(config.declutter.target_selector, view.target_mask_source)
-        before = top_view(view, config, selector)
+        yield config, cell, view, selector, top_view(view, config, selector)
+
+
+def test_a_target_pushed_between_the_two_top_views_is_caught_and_a_still_one_is_not():
+    with watching() as (config, cell, view, selector, before):
         assert before.sighting is not None and len(before.sighting.points) > 100
         check_still(view, config, selector, before, "a test")  # nothing moved: no error
         T = cell.world.target.T_world_object.copy()
@@ -28,14 +37,7 @@ def test_a_target_pushed_between_the_two_top_views_is_caught_and_a_still_one_is_
 
 def test_the_second_top_view_goes_back_through_home_when_the_direct_way_is_refused():
     # From the last exploration view the Panda's joint path to the top view can meet its own camera.
-    from controller.safety import LimitViolation
-
-    config = sim_config()
-    cell = cell_with(config, target_box())
-    with cell:
-        view = sim_devices(cell, config)
-        selector = make_target_selector(config.declutter.target_selector, view.target_mask_source)
-        before = top_view(view, config, selector)
+    with watching() as (config, cell, view, selector, before):
         move_joints, calls = view.panda.move_joints, []
 
         def refuse_once(q, *args, **kwargs):
