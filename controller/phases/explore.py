@@ -16,8 +16,8 @@ from typing import Callable
 
 import numpy as np
 
-from controller.phases.explore_actions import (KNOWN_FREE_P, ExplorationDevices, TouchRefused, ViewRefused, execute_touch,
-                                               execute_view, prepare_touching)
+from controller.phases.explore_actions import (KNOWN_FREE_P, ExplorationDevices, TouchRefused, ViewRefused,
+                                               execute_touch, execute_view, prepare_touching)
 from controller.phases.explore_pose import discriminate_pose
 from core.errors import PerceptionError
 from perception.active import Budget, Costs, Selector
@@ -254,8 +254,7 @@ class ExplorePhase:
 
     def run(self, ctx) -> dict:
         from controller.phases.devices import declutter_devices, exploration_devices
-        from controller.phases.target_watch import check_still, top_view
-        from perception.target_motion import TargetMoved
+        from controller.phases.target_watch import moved_during, top_view
         from core.errors import PerceptionError
         from perception.target_selector import make_target_selector
 
@@ -275,14 +274,8 @@ class ExplorePhase:
 
         result = run_exploration(exploration_devices(cell), target, rng=np.random.default_rng(self.seed),
                                  on_step=on_step)
-        moved = ""
-        if any(s.kind == "touch" for s in result.steps):
-            try:
-                check_still(view, config, selector, before, "exploration")
-            except TargetMoved as exc:
-                if config.exploration.on_target_moved == "retry":  # explored again where it stands now
-                    raise
-                moved = str(exc)
+        touched = any(s.kind == "touch" for s in result.steps)
+        moved = moved_during(view, config, selector, before, "exploration") if touched else ""
         cloud = result.cloud
         ctx.record.write_array(self.name, "cloud.npy", cloud.points)
         ctx.record.write_array(self.name, "normals.npy", cloud.normals)

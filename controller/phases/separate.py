@@ -20,7 +20,6 @@ import numpy as np
 from controller.phases.estimate import model_in_metres
 from controller.phases.rounds import round_name, skipped
 from core.errors import PerceptionError
-from perception.target_motion import TargetMoved
 from perception.registration import Hypothesis, touch_information
 from perception.registration.discrimination import contact_radius_of
 
@@ -99,15 +98,7 @@ class SeparatingTouchesPhase:
             done.append(({"index": int(index), "disagreement_m": round(float(scores[index]), 5),
                           "contacted": bool(outcome.contacted),
                           "new_points": sum(len(c) for c in outcome.contacts)}, outcome))
-        moved = ""
-        if done:
-            try:
-                watch(f"{self.name}'s touches")
-            except TargetMoved as exc:
-                if config.exploration.on_target_moved == "retry":
-                    raise
-                moved = str(exc)
-        return done, moved
+        return done, watch(f"{self.name}'s touches") if done else ""
 
     def exit(self, ctx) -> None:
         pass
@@ -115,10 +106,11 @@ class SeparatingTouchesPhase:
 
 def _devices_and_target(ctx):
     """The exploration devices, the target found again in a top view (world frame, m), and
-    ``watch(during)``: the top view again, ``TargetMoved`` when the target left it."""
+    ``watch(during)``: the top view again and why the target counts as moved ('' when it stayed;
+    ``target_watch.moved_during``)."""
     from controller.phases.devices import declutter_devices, exploration_devices
     from controller.phases.explore import exploration_target
-    from controller.phases.target_watch import check_still, top_view
+    from controller.phases.target_watch import moved_during, top_view
     from perception.target_selector import make_target_selector
 
     cell = ctx.devices
@@ -129,7 +121,7 @@ def _devices_and_target(ctx):
     if seg.target is None:
         raise PerceptionError("the target is not in the top view any more; check the scene (did a touch move it?)")
     transparent = bool(ctx.results.get("explore", {}).get("transparent"))
-    watch = lambda during: check_still(view, cell.config, selector, before, during)  # noqa: E731
+    watch = lambda during: moved_during(view, cell.config, selector, before, during)  # noqa: E731
     return exploration_devices(cell), exploration_target(seg, cell.config, selector, transparent=transparent), watch
 
 

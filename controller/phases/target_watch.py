@@ -57,3 +57,15 @@ def check_still(view, config, selector, before: TopView, during: str) -> None:
     if why:
         raise TargetMoved(f"{why} during {during}: a touch pushed it unfelt (no taxel crossed tau_f); "
                           "what was learnt of it no longer holds")
+
+
+def moved_during(view, config, selector, before: TopView, during: str) -> str:
+    """``check_still`` as ``exploration.on_target_moved`` asks: under "flag" why the target counts as
+    moved ('' when it stayed), under "retry" ``TargetMoved`` (the supervisor retries the phase)."""
+    try:
+        check_still(view, config, selector, before, during)
+    except TargetMoved as exc:
+        if config.exploration.on_target_moved == "retry":
+            raise
+        return str(exc)
+    return ""

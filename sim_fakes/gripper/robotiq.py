@@ -228,7 +228,7 @@ class FakeRobotiq(PtyDevice):
         if self.before_jaws is not None:
             try:
                 self.before_jaws()
-            except Exception:  # noqa: BLE001 - a dead arm link: the world stays at its last copy (health holds the cell)
+            except Exception:  # noqa: BLE001 - a dead arm link: the world keeps its last copy; health holds the cell
                 pass
         try:
             with self.world_lock:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controller.phases.declutter.devices import sim_devices
-from controller.phases.target_watch import check_still, top_view
+from controller.phases.target_watch import check_still, moved_during, top_view
 from controller.safety import LimitViolation
 from perception.target_motion import TargetMoved
 from perception.target_selector import make_target_selector
@@ -50,3 +50,18 @@ def test_the_second_top_view_goes_back_through_home_when_the_direct_way_is_refus
         check_still(view, config, selector, before, "a test")
     assert len(calls) == 3 and np.allclose(calls[1], config.supervisor.panda_home_q)
     assert np.allclose(calls[2], before.q)
+
+
+@pytest.mark.parametrize("policy", ["flag", "retry"])
+def test_a_move_is_flagged_or_fails_the_phase_as_the_config_says(policy):
+    with watching() as (config, cell, view, selector, before):
+        config.exploration.on_target_moved = policy
+        assert moved_during(view, config, selector, before, "a test") == ""
+        T = cell.world.target.T_world_object.copy()
+        T[1, 3] += 0.03
+        cell.world.set_pose("target", T)
+        if policy == "flag":
+            assert "during a test" in moved_during(view, config, selector, before, "a test")
+        else:
+            with pytest.raises(TargetMoved):
+                moved_during(view, config, selector, before, "a test")
