@@ -239,8 +239,6 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
         tops.append(target.height_m)
     level, share = seen_level(obj)
     flat = share >= FLAT_MIN_SHARE
-    # Over the target (its true top may hide just under the flat object) the fingertips keep to the
-    # shallow bite; over anything else they may go down to LID_GRIP_M, never below what it lies on.
     on_target = covers or any(getattr(o, "is_target", False) or o is target for o in under)
     if not flat:
         own = seen_bottom(obj)
@@ -254,9 +252,9 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
 def _unknown_height(others) -> list[np.ndarray]:
     """Where the objects whose height is unknown (no depth: glass) may stand (their ``keep_out`` region,
     else their footprint): a finger may come down nowhere over them, however high they stand."""
-    regions = [getattr(o, "keep_out", None) for o in others if not np.isfinite(o.height_m)]
-    fps = [o.footprint for o in others if not np.isfinite(o.height_m)]
-    return [np.asarray(r if r is not None else fp) for r, fp in zip(regions, fps) if len(r if r is not None else fp) >= 3]
+    unknown = [o for o in others if not np.isfinite(o.height_m)]
+    regions = [np.asarray(o.keep_out if getattr(o, "keep_out", None) is not None else o.footprint) for o in unknown]
+    return [r for r in regions if len(r) >= 3]
 
 
 def _over_unknown(region: np.ndarray, unknown: list[np.ndarray]) -> bool:

@@ -22,6 +22,7 @@ from perception.tactile.contacts import Contacts, world_contacts
 
 FAST_APPROACH_MARGIN_M = 0.01  # the guarded touch starts this far before the first cell not known free
 KNOWN_FREE_P = 0.05  # below this occupancy probability (the prior is 0.2) a cell was observed free
+BIAS_SAMPLES = 20  # unloaded samples per taxel baseline
 
 
 @dataclass
@@ -48,9 +49,6 @@ def sim_exploration_devices(cell) -> ExplorationDevices:
     return ExplorationDevices(cfg, ur5, panda, cell.camera,
                               cell.tactile, cell.gripper, geo.T_world_ur5_base, geo.T_tool0_gripper,
                               geo.T_world_panda_base, geo.T_flange_camera)
-
-
-BIAS_SAMPLES = 20
 
 
 def prepare_touching(dev: ExplorationDevices) -> float:

@@ -23,8 +23,6 @@ from core.errors import PerceptionError
 from perception.registration import Hypothesis, touch_information
 from perception.registration.discrimination import contact_radius_of
 
-BIAS_SAMPLES = 20  # unloaded samples per re-bias, as prepare_touching takes
-
 
 class SeparatingTouchesPhase:
     def __init__(self, round_: int):
@@ -89,8 +87,6 @@ class SeparatingTouchesPhase:
             if len(done) >= config.supervisor.ambiguity_touches or scores[index] <= 0.0:
                 break  # no further line that would tell anything new
             ctx.action("touch", index=int(index), disagreement_m=round(float(scores[index]), 4))
-            for sensor in dev.tactile:  # zero the drift (tens of seconds cross tau_f) while the fingers are free
-                sensor.bias(samples=BIAS_SAMPLES)
             try:
                 outcome = execute_touch(dev, candidates[int(index)], grid, opening)
             except TouchRefused:  # SafeArm refused the way there: the next best candidate

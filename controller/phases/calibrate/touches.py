@@ -25,12 +25,11 @@ from planning.touches import pad_specs, touch_candidates
 TRANSIT_CLEARANCE_M = 0.05  # fingertips travel between touches this far above the object's region
 SIDE_BAND_M = 0.028  # side touches within this of the object's top (pad centre to finger root ~3 cm)
 TOP_SEEN_M = 0.006  # a top touch starts above a point the camera saw on the top, this close in xy
-TOP_LAYER_M = 0.015
-BIAS_SAMPLES = 20
+TOP_LAYER_M = 0.015  # points this close to the highest are the top
 # The XELA pads only: the Contactile 3 x 3 pad covers a third of its finger's face, and on a clamped
 # object the rest of that face met it unfelt until the UR5 protective-stopped (50 N, 6.7 mm deep).
 TOUCH_SENSORS = ("xela",)
-PRESS_M = 0.0003  # past the first contact: a whole finger face on a clamped flat wall reads ~45 N per mm  # points this close to the highest are the top
+PRESS_M = 0.0003  # past the first contact: a whole finger face on a clamped flat wall reads ~45 N per mm
 
 
 @dataclass
@@ -63,7 +62,6 @@ def touch_object(dev, cfg, found, budget: int, opening_m: float, *, action=None,
             action("touch", kind=touch.kind, pad=f"{touch.sensor}/{touch.pad}")
         try:
             transit(dev, touch.q_above, hi[2] + TRANSIT_CLEARANCE_M)
-            rebias(dev)
             outcome = execute_touch(dev, touch, grid, opening_m, press_m=PRESS_M)
         except TouchRefused:
             out.refused += 1  # the way there was refused before the arm moved: not a touch
@@ -83,13 +81,6 @@ def touch_object(dev, cfg, found, budget: int, opening_m: float, *, action=None,
     if len(candidates):
         transit(dev, None, hi[2] + TRANSIT_CLEARANCE_M)
     return out
-
-
-def rebias(dev) -> None:
-    """A fresh taxel baseline with the fingers clear: the XELA rest value drifts (2 counts per sqrt(s)
-    in sim) and, half a minute after the last baseline, reads as contact at rest."""
-    for sensor in dev.tactile:
-        sensor.bias(samples=BIAS_SAMPLES)
 
 
 def plan_touches(dev, found, opening_m: float) -> list:
