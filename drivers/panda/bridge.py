@@ -68,6 +68,9 @@ class PandaBridge:
         self._declared = []
         self.counters = {"published": 0, "servo": 0, "servo_refused": 0, "commands": 0, "dead_man_stops": 0}
         self._refusals: zenoh.Publisher | None = None
+        self._queries: set[threading.Thread] = set()
+        self._queries_lock = threading.Lock()
+        self._closing = False
 
     def run(self, stop: threading.Event) -> None:
         """Start the backend, serve, and shut down cleanly when ``stop`` is set."""
@@ -179,10 +182,41 @@ class PandaBridge:
 
     # -- queries that block ---------------------------------------------------------------
     def _threaded(self, serve, *args):
-        """A queryable callback that hands the query to a thread of its own."""
+        """A queryable callback that hands the query to a thread of its own.
+
+        The threads are counted so that shutdown can wait for them: a thread still replying through
+        zenoh when the interpreter exits is unwound inside Rust code, and the process aborts
+        ("FATAL: exception not rethrown", exit -6) instead of exiting cleanly.
+        """
+        def run(query: zenoh.Query) -> None:
+            try:
+                serve(*args, query)
+            finally:
+                with self._queries_lock:
+                    self._queries.discard(threading.current_thread())
+
         def callback(query: zenoh.Query) -> None:
-            threading.Thread(target=serve, args=(*args, query), daemon=True, name="panda-query").start()
+            with self._queries_lock:
+                if self._closing:
+                    with query:
+                        _reply_error(query, "stopped", "the bridge is shutting down")
+                    return
+                thread = threading.Thread(target=run, args=(query,), daemon=True, name="panda-query")
+                self._queries.add(thread)
+                thread.start()
         return callback
+
+    def _join_queries(self, timeout_s: float) -> None:
+        """Refuse new queries and wait (bounded) for those in flight to reply."""
+        with self._queries_lock:
+            self._closing = True
+            running = list(self._queries)
+        deadline = time.monotonic() + timeout_s
+        for thread in running:
+            thread.join(max(0.0, deadline - time.monotonic()))
+        left = [t for t in running if t.is_alive()]
+        if left:
+            log.warning("%d bridge queries still running at shutdown", len(left))
 
     def _serve_command(self, command: str, query: zenoh.Query) -> None:
         with query:
@@ -230,6 +264,7 @@ class PandaBridge:
         try:
             self.backend.motion.stop("stopped", "the bridge is shutting down").wait(2.0)
         finally:
+            self._join_queries(timeout_s=3.0)  # the braked move answers "stopped" first
             session.close()
             self.backend.close()
             log.info("panda bridge stopped: %s", self.counters)
