@@ -74,7 +74,9 @@ def guarded_touch(arm: SafeArm, sensors: list[TactileSensor], T_base_tool_start:
 
     ``max_sample_age_s``: a frame older than this stops the touch (``stale_after_s`` gives the usual value).
     """
-    T_now = arm.tool_pose().T_base_tool
+    # The arm's FK of its joints, as the travel below is measured: the reported tool pose carries the
+    # arm's kinematic error (0.3 mm in the sim), and two readings of it differ by more than AT_START_M.
+    T_now = arm.model.fk(arm.joint_state().q)
     off = float(np.linalg.norm(T_now[:3, 3] - np.asarray(T_base_tool_start)[:3, 3]))
     if off > AT_START_M:
         raise SafetyStop(f"{arm.name}: a guarded touch starts where the arm stands, but it is {off * 1e3:.1f} mm "
