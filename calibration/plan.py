@@ -11,6 +11,7 @@ clouds (world frame, m):
 import numpy as np
 
 from calibration.support_plane import above_support
+from core.clusters import euclidean_clusters
 from core.transforms import apply, invert
 
 def object_points(points_camera: np.ndarray, T_world_camera: np.ndarray, lo: np.ndarray, hi: np.ndarray,
@@ -21,6 +22,16 @@ def object_points(points_camera: np.ndarray, T_world_camera: np.ndarray, lo: np.
     world = apply(T_world_camera, points_camera)
     inside = np.all((world >= lo) & (world <= hi), axis=1)
     return above_support(points_camera, clearance_m, rng) & inside
+
+
+OBJECT_LINK_M = 0.01  # object points chain within this (m); the table's stray returns lie apart
+
+
+def main_cluster(points_world: np.ndarray) -> np.ndarray:
+    """Mask of the largest Euclidean cluster of ``points_world``: the object, without the stray table
+    returns that pass a view's plane cut (depth-noise tails and edge pixels, scattered over the
+    whole search box: the survey's 2722 object points of one box spanned 30 x 30 cm with them)."""
+    return euclidean_clusters(points_world, OBJECT_LINK_M, 1) == 0
 
 
 def region(points_world: np.ndarray, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -52,12 +63,15 @@ def spread(features: np.ndarray, k: int, taken: np.ndarray | None = None) -> lis
     return chosen
 
 
-def touch_features(candidates, centre: np.ndarray, height_m: float) -> np.ndarray:
-    """One row per touch candidate: its approach direction and its start height (scaled to the object)."""
+def touch_features(candidates, meets_m, centre: np.ndarray, size_m: float) -> np.ndarray:
+    """One row per touch candidate: its approach direction and where it is predicted to meet the object
+    (``meets_m`` along its line; relative to ``centre``, scaled by the object's ``size_m``), so that
+    touches spread over directions and over the surface (a flat top's touches share one direction)."""
     rows = []
-    for t in candidates:
-        rows.append(np.concatenate([t.direction, [(t.start[2] - centre[2]) / max(height_m, 1e-3)]]))
-    return np.array(rows).reshape(-1, 4)
+    for t, m in zip(candidates, meets_m):
+        point = np.asarray(t.start, float) + m * np.asarray(t.direction, float)
+        rows.append(np.concatenate([t.direction, (point - centre) / max(size_m, 1e-3)]))
+    return np.array(rows).reshape(-1, 6)
 
 
 def surface_points(points: np.ndarray, finger_normals: np.ndarray, forces_n: np.ndarray,

@@ -60,6 +60,16 @@ class CalibrationConfig(Section):
     view_radii_m: list[PositiveFloat] = [0.42, 0.55, 0.68]
     view_aim_offset_m: NonNegative = 0.12
     touches: Annotated[int, Field(ge=1)] = 30
+    # Spacing of the calibration's touch lines (m): finer than exploration's 3 cm grid, since only
+    # lines whose pad meets the seen object first are kept (a box of 10 cm left 8 at 3 cm).
+    touch_grid_m: PositiveFloat = 0.01
+    # The guarded part of a calibration touch (m/s): a finger face flat on the clamped object reads
+    # ~130 N per mm, so at exploration's 0.1 m/s (0.2 mm a 500 Hz period) the 50 N stop came two
+    # periods after the first felt contact.
+    touch_speed_m_s: PositiveFloat = 0.01
+    # The guarded part starts this far (m) before where the seen object predicts the pad meets it
+    # (the seen outline through the table-plane extrinsic: a few mm off at most).
+    touch_approach_m: PositiveFloat = 0.015
     min_views: Annotated[int, Field(ge=1)] = 3  # fewer usable views: no leave-one-out, refuse
     min_contacts: Annotated[int, Field(ge=6)] = 40  # tactile points needed for a 6-DoF fit
     view_points: Annotated[int, Field(ge=100)] = 1500  # visual points per view given to S-TIQF

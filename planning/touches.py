@@ -129,6 +129,40 @@ def bare_first(grid, touch, *, occupied_p: float = 0.5, p_flat=None) -> bool:
     return bool(np.isfinite(bare) and bare < pad - grid.voxel)
 
 
+def first_meetings(touch, solid_points: np.ndarray, pitch_m: float, *, shift_m=(0.0, 0.0),
+                   nth: int = 3) -> tuple[float, float]:
+    """(pad, bare): the travel (m) along the touch's line at which its pad, and the bare rest of its
+    face, first meet ``solid_points`` (world; a known solid's surface or inside); inf for none met.
+
+    Exact for the flat finger faces (no voxels): a point meets the face sample whose ``pitch_m``
+    square it falls in, seen along the line, at the travel between the two. ``shift_m``: the
+    solid moved across the line by this much (m, along two axes square to it), to ask how far a
+    seen outline may be off. The ``nth`` nearest point of each, not the nearest: a seen wall's
+    depth noise puts a few in front of it."""
+    solid = np.asarray(solid_points, float)
+    if not len(solid) or not len(touch.pad_points):
+        return np.inf, np.inf
+    d = np.asarray(touch.direction, float) / np.linalg.norm(touch.direction)
+    e1 = np.cross(d, [0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.cross(d, [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    across = np.column_stack([e1, np.cross(d, e1)])
+    uv, depth = solid @ across + np.asarray(shift_m, float), solid @ d
+
+    def nearest(samples) -> float:
+        if not len(samples):
+            return np.inf
+        dist, idx = cKDTree(samples @ across).query(uv, p=np.inf, distance_upper_bound=pitch_m / 2 + 1e-9)
+        met = np.isfinite(dist)
+        travel = depth[met] - samples[idx[met]] @ d
+        travel = travel[travel >= 0.0]
+        if not len(travel):
+            return np.inf
+        k = min(nth, len(travel)) - 1
+        return float(np.partition(travel, k)[k])
+
+    return nearest(touch.pad_points), nearest(touch.bare_points)
+
+
 def gripper_pose(pad: PadSpec, start: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """T_world_gripper putting the pad's centre at ``start`` with its normal along ``direction``."""
     down = np.array([0.0, 0.0, -1.0])

@@ -115,16 +115,18 @@ class TouchOutcome:
 
 
 def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m: float, region=None, *,
-                  press_m: float = 0.001) -> TouchOutcome:
+                  press_m: float = 0.001, speed_m_s: float | None = None, clear_m: float = 0.0) -> TouchOutcome:
     """Descend to the line's start, cross known-free space fast, touch guarded, retract; update the grid
     (and ``region``: the contacts' cells are the target's).
 
     ``press_m``: how far the touch goes on past the first contact (a clamped object, pressed by a
-    whole flat finger face, needs less than a light one that slides)."""
+    whole flat finger face, needs less than a light one that slides). ``speed_m_s``: the guarded
+    part's speed (default ``exploration.touch_speed_m_s``). ``clear_m``: travel (m) the caller
+    knows clear besides the grid's free cells (the calibration's seen object)."""
     cfg, ex = dev.config, dev.config.exploration
     T_base_world, to_tool0 = invert(dev.T_world_ur5_base), invert(dev.T_tool0_gripper)
     tool = lambda T_world_gripper: T_base_world @ T_world_gripper @ to_tool0  # noqa: E731
-    fast = known_free_travel(grid, touch)
+    fast = max(known_free_travel(grid, touch), min(clear_m, touch.max_travel_m))
     T_start = touch.T_world_gripper_start
     T_guard = make_T(T_start[:3, :3], T_start[:3, 3] + touch.direction * fast)
     try:  # a refused command never reaches the arm: the arm stays where it was
@@ -140,7 +142,8 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
         dev.ur5.move_pose(dev.ur5.model.fk(touch.q_above), linear=True)
         raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
     result = guarded_touch(dev.ur5, dev.tactile, tool(T_guard), T_base_world[:3, :3] @ touch.direction,
-                           max_travel_m=min(touch.max_travel_m - fast, cfg.ur5.max_guarded_travel_m), speed_m_s=ex.touch_speed_m_s,
+                           max_travel_m=min(touch.max_travel_m - fast, cfg.ur5.max_guarded_travel_m),
+                           speed_m_s=ex.touch_speed_m_s if speed_m_s is None else speed_m_s,
                            tau_f=min(s.tau_f for s in cfg.tactile), max_force_n=cfg.ur5.max_contact_force_n,
                            max_sample_age_s=stale_after_s(cfg.tactile), press_m=press_m)
     contacts = _contacts(dev, result, opening_m) if result.contacted else []

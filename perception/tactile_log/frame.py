@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from core.clusters import euclidean_clusters
 from core.errors import PerceptionError
 from core.transforms import apply
 
 from .relation import Silhouette, relation
-from .segments import (above_support, crop_sphere, euclidean_clusters, human_segments, subtract_model,
-                       voxel_downsample)
+from .segments import above_support, crop_sphere, human_segments, subtract_model, voxel_downsample
 from .types import GRASPED, NONE
 
 

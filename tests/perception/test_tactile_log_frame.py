@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
+from core.clusters import euclidean_clusters
 from core.errors import PerceptionError
 from core.transforms import make_T
 from perception.tactile_log import GRASPED, IN, NONE, ON, UNDER, LogParams, label_frame
 from perception.tactile_log.relation import Silhouette, relation
-from perception.tactile_log.segments import above_support, euclidean_clusters, human_segments
+from perception.tactile_log.segments import above_support, human_segments
 
 from .tactile_log_scenes import GRAVITY, TABLE_Y, ball, cup, grid, table
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from calibration.insitu import CalibrationView
-from calibration.plan import in_view, object_points, region, spread
+from calibration.plan import in_view, main_cluster, object_points, region, spread
 from core.errors import LimitViolation, PerceptionError
 from perception.cloud import depth_to_cloud
 from planning.views import view_candidates
@@ -79,8 +79,10 @@ def find_object(dev, cfg, view: CalibrationView, X: np.ndarray, margin_m: float,
     others = object_points(view.points_camera, T_wc, hint - wide, hint + wide, cfg.table_clearance_m, rng) & ~mask
     if mask.sum() < MIN_OBJECT_POINTS:
         return ObjectRegion(world[mask], world[others], hint - [r, r, hint[2]], hint + [r, r, hint[2]])
-    lo, hi = region(world[mask], margin_m)
-    return ObjectRegion(world[mask], world[others], lo, hi)
+    obj = world[mask][main_cluster(world[mask])]
+    lo, hi = region(obj, margin_m)
+    lo[2] = 0.0  # it stands on the table: a view from above may see only its top
+    return ObjectRegion(obj, world[others], lo, hi)
 
 
 def object_view(dev, cfg, view: CalibrationView, X: np.ndarray, found: ObjectRegion, rng) -> CalibrationView:
