@@ -128,3 +128,33 @@ def test_a_touch_whose_bare_finger_end_meets_known_surface_first_is_flagged(setu
     assert bare_first(_Grid(-0.03, pad_bottom - 0.005), c)
     # Known surface at the pad's height as well: the pad meets it as early, a real touch.
     assert not bare_first(_Grid(-0.03, c.pad_points[:, 2].max()), c)
+
+
+def _box_solid(centre_xy, size_xy, yaw_rad, top_z, pitch=0.002) -> np.ndarray:
+    """Points filling the walls and top of a box standing on the table (world, m)."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    u, v = np.meshgrid(np.arange(-size_xy[0] / 2, size_xy[0] / 2 + 1e-9, pitch),
+                       np.arange(-size_xy[1] / 2, size_xy[1] / 2 + 1e-9, pitch))
+    xy = np.column_stack([u.ravel(), v.ravel()]) @ np.array([[c, s], [-s, c]]) + centre_xy
+    levels = np.arange(0.0, top_z + 1e-9, pitch)
+    return np.column_stack([np.repeat(xy, len(levels), axis=0), np.tile(levels, len(xy))])
+
+
+def test_first_meetings_of_a_face_on_wall_are_at_once_and_a_corner_beside_the_pad_meets_bare_first(setup):
+    from planning.touches import first_meetings
+
+    side = [c for c in _candidates(setup, np.zeros((0, 3))) if c.kind == "side" and c.direction[0] > 0.99]
+    c = side[0]
+    top = float(c.start[2] + 0.012)  # the pad centre 12 mm under the top edge
+    face_x = float(c.pad_points[:, 0].max())  # where the pad's face stands at the line's start (x)
+    # A wall square to the line, 5 cm ahead: pad and bare face meet it together, 5 cm on.
+    wall = _box_solid([face_x + 0.05 + 0.03, c.start[1]], [0.06, 0.2], 0.0, top)
+    pad, bare = first_meetings(c, wall, 0.005)
+    assert pad == pytest.approx(0.05, abs=0.0015) and bare == pytest.approx(pad, abs=0.001)
+    # A box turned 45 deg whose corner lies 14 mm to the side of the line: the finger's edge meets it.
+    half = 0.03 / np.sqrt(2)  # the half diagonal of a 3 cm square: its near corner lies this far before its centre
+    corner = _box_solid([face_x + 0.05 + half, c.start[1] + 0.014], [0.03, 0.03], np.pi / 4, top)
+    pad, bare = first_meetings(c, corner, 0.005)
+    assert bare < pad - 0.003
+    # Nothing on the line: neither meets.
+    assert first_meetings(c, wall + [0.0, 0.5, 0.0], 0.005) == (np.inf, np.inf)
