@@ -5,10 +5,14 @@ clouds (world frame, m):
 - ``object_points``: the object in one view (camera frame): above the view's own table
   plane (``support_plane``), near where the object was expected;
 - ``spread``: farthest-first selection, so that a few views or touches cover the object;
-- ``surface_points``: taxel contacts moved back out of the object by the skin's compression.
+- ``surface_points``: taxel contacts moved back out of the object by the skin's compression;
+- ``seen_surface``: the object as the survey saw it, its top carried down its outline;
+  ``localise``: that surface moved to where the first touches found it.
 """
 
 import numpy as np
+from scipy.ndimage import binary_closing, binary_fill_holes
+from scipy.spatial import cKDTree
 
 from calibration.support_plane import above_support
 from core.clusters import euclidean_clusters
@@ -89,3 +93,140 @@ def in_view(T_world_camera: np.ndarray, point_world: np.ndarray, K: np.ndarray, 
     u, v = K[0, 0] * p[0] / p[2] + K[0, 2], K[1, 1] * p[1] / p[2] + K[1, 2]
     w, h = size
     return margin * w <= u <= (1 - margin) * w and margin * h <= v <= (1 - margin) * h
+
+
+SOLID_PITCH_M = 0.002  # the seen top carried down as points this far apart (m)
+
+
+TOP_CLOSING_CELLS = 3  # the seen top's cells closed over gaps this wide: the camera's returns lie ~2 mm apart
+
+
+def _top_cells(top_points: np.ndarray) -> np.ndarray:
+    """(K,2) integer cells of the seen top at ``SOLID_PITCH_M``, its gaps between returns and its holes
+    (dropout) filled: an empty cell inside the top is not an edge of it."""
+    raw = np.round(top_points[:, :2] / SOLID_PITCH_M).astype(np.int64)
+    lo = raw.min(axis=0) - 2 * TOP_CLOSING_CELLS
+    grid = np.zeros(tuple(raw.max(axis=0) - lo + 2 * TOP_CLOSING_CELLS + 1), bool)
+    grid[tuple((raw - lo).T)] = True
+    grid = binary_fill_holes(binary_closing(grid, np.ones((TOP_CLOSING_CELLS, TOP_CLOSING_CELLS), bool)))
+    return np.argwhere(grid) + lo
+
+
+def _levels(top_points: np.ndarray, floor_z: float) -> np.ndarray:
+    return np.arange(floor_z, float(top_points[:, 2].max()), SOLID_PITCH_M)
+
+
+def seen_surface(top_points: np.ndarray, floor_z: float) -> tuple[np.ndarray, np.ndarray]:
+    """The seen top and the walls under its outline (world, m), and their outward unit normals
+    (+z on the top, horizontal on the walls): the surface the touches can meet, to ``localise`` it."""
+    cells = _top_cells(top_points)
+    present = {tuple(c) for c in cells}
+    edge = np.array([any((c[0] + dx, c[1] + dy) not in present for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)))
+                     for c in cells], bool)
+    rim = cells[edge]
+    normals_xy = _rim_normals(rim, present)
+    levels = _levels(top_points, floor_z)
+    walls = np.column_stack([np.repeat(rim * SOLID_PITCH_M, len(levels), axis=0), np.tile(levels, len(rim))])
+    wall_normals = np.column_stack([np.repeat(normals_xy, len(levels), axis=0), np.zeros(len(walls))])
+    top_normals = np.tile([0.0, 0.0, 1.0], (len(top_points), 1))
+    return np.vstack([top_points, walls]), np.vstack([top_normals, wall_normals])
+
+
+def _rim_normals(rim: np.ndarray, present: set, radius_cells: float = 3.0) -> np.ndarray:
+    """Outward horizontal unit normals of the outline's cells (their neighbours' line, turned to the
+    side where the top is not)."""
+    if not len(rim):
+        return np.zeros((0, 2))
+    tree = cKDTree(rim)
+    normals = np.zeros((len(rim), 2))
+    for k, nb in enumerate(tree.query_ball_point(rim, radius_cells)):
+        pts = rim[nb] - rim[nb].mean(axis=0)
+        n = np.linalg.eigh(pts.T @ pts)[1][:, 0] if len(nb) >= 3 else np.array([1.0, 0.0])
+        probe = np.round(rim[k] + 2 * n).astype(np.int64)
+        normals[k] = -n if tuple(probe) in present else n
+    return normals
+
+
+def localise(surface: np.ndarray, normals: np.ndarray, tactile: np.ndarray, facing: np.ndarray, *,
+             iterations: int = 20, trim_m: float = 0.04, turn: bool = True) -> tuple[np.ndarray, float]:
+    """The rigid move (world frame: a turn about z, a shift) that puts the seen ``surface`` where the
+    touches found it, and the RMS (m) of the matched contacts' point-to-plane residuals after it.
+    ``facing`` (N,3): per contact, the outward normal the touch expects there (against its
+    approach); a contact matches only surface that faces that way (cos > 0.7), or a side contact
+    near a corner pulls on the neighbouring wall.
+
+    Contacts matched to a wall move it across and turn it (point-to-plane along the wall's
+    normal); contacts on the top only raise or lower it (a contact on a flat top says nothing of
+    where the top lies sideways). Matches farther than three times the median (at most ``trim_m``,
+    the largest offset looked for) are not used: parts of the object the camera did not see.
+    ``turn=False``: the shift alone."""
+    C = np.eye(4)
+    wall_normal = np.abs(normals[:, 2]) < 0.5
+    rms = float("nan")
+    for _ in range(iterations):
+        moved, turned = apply(C, surface), normals @ C[:3, :3].T
+        d, idx = _facing_match(moved, turned, tactile, facing)
+        if not np.isfinite(d).any():
+            return C, float("nan")
+        keep = np.isfinite(d) & (d <= min(trim_m, max(3 * float(np.median(d[np.isfinite(d)])), 0.002)))
+        p, n, q = moved[idx[keep]], turned[idx[keep]], tactile[keep]
+        r = np.einsum("ij,ij->i", n, q - p)  # how far each contact lies out along the surface's normal
+        wall = wall_normal[idx[keep]]
+        step = np.eye(4)
+        if wall.sum() >= 3:  # r = n . (turn(p) + t - q): d/dtheta = n . (z x p), d/dt = n_xy
+            J = np.column_stack([n[wall, 1] * p[wall, 0] - n[wall, 0] * p[wall, 1], n[wall, 0], n[wall, 1]])
+            if turn:
+                theta, tx, ty = np.linalg.lstsq(J, r[wall], rcond=None)[0]
+            else:
+                theta, (tx, ty) = 0.0, np.linalg.lstsq(J[:, 1:], r[wall], rcond=None)[0]
+            c, s_ = np.cos(theta), np.sin(theta)
+            step[:2, :2], step[:2, 3] = [[c, -s_], [s_, c]], [tx, ty]
+        if (~wall).any():
+            step[2, 3] = float(np.mean(r[~wall]))
+        C = step @ C
+        rms = float(np.sqrt(np.mean(r ** 2))) if len(r) else float("nan")
+        if np.linalg.norm(step[:3, 3]) < 1e-6 and abs(np.arctan2(step[1, 0], step[0, 0])) < 1e-6:
+            break
+    return C, rms
+
+
+def _facing_match(surface: np.ndarray, normals: np.ndarray, points: np.ndarray, facing: np.ndarray, k: int = 8):
+    """Per point, its nearest surface point whose normal faces ``facing`` (cos > 0.7), searched among the
+    surface points of each direction bin (the top, eight wall azimuths) near enough to it; inf if none."""
+    bins = _direction_bins(normals)
+    wanted = _direction_bins(facing)
+    best_d, best_i = np.full(len(points), np.inf), np.zeros(len(points), np.int64)
+    for b in np.unique(bins):
+        members = np.flatnonzero(bins == b)
+        near = _bins_near(wanted, b)
+        if not near.any():
+            continue
+        tree = cKDTree(surface[members])
+        kk = min(k, len(members))
+        d, j = tree.query(points[near], k=kk)
+        d, j = d.reshape(near.sum(), kk), members[j.reshape(near.sum(), kk)]
+        ok = np.einsum("nkj,nj->nk", normals[j], facing[near]) > 0.7
+        d = np.where(ok, d, np.inf)
+        pick = np.argmin(d, axis=1)
+        rows = np.arange(len(d))
+        better = d[rows, pick] < best_d[near]
+        sel = np.flatnonzero(near)[better]
+        best_d[sel], best_i[sel] = d[rows, pick][better], j[rows, pick][better]
+    return best_d, best_i
+
+
+def _direction_bins(directions: np.ndarray) -> np.ndarray:
+    """0: up, 1: down, 2-9: eight horizontal azimuths of 45 deg."""
+    directions = np.atleast_2d(directions)
+    az = np.floor((np.arctan2(directions[:, 1], directions[:, 0]) + np.pi) / (np.pi / 4) + 0.5).astype(np.int64) % 8
+    return np.where(directions[:, 2] > 0.7, 0, np.where(directions[:, 2] < -0.7, 1, 2 + az))
+
+
+def _bins_near(wanted: np.ndarray, b: int) -> np.ndarray:
+    """Which wanted bins may hold a direction within 46 deg of a direction in bin ``b``."""
+    same = wanted == b
+    if b >= 2:
+        side = wanted >= 2
+        ring = np.abs(((wanted - 2) - (b - 2) + 4) % 8 - 4) <= 1
+        return same | (side & ring)
+    return same

@@ -4,8 +4,9 @@ outline a few millimetres off; and the object's region is the object, not the ta
 import numpy as np
 import pytest
 
-from calibration.plan import main_cluster
-from controller.phases.calibrate.touches import SEEN_OFF_M, pad_meets_first, seen_solid
+from calibration.plan import localise, main_cluster, seen_surface
+from controller.phases.calibrate.touches import COARSE, FINE, pad_meets_first
+from core.transforms import apply, make_T
 from tests.planning.test_touches import _box_solid, _candidates, setup  # noqa: F401  (the fixture)
 
 
@@ -22,26 +23,58 @@ def _turned_box(c, lateral_m):
 
 def test_a_corner_on_the_line_is_touched_and_one_near_the_pads_edge_is_not(setup):  # noqa: F811
     c = _line(setup)
-    assert pad_meets_first(c, _turned_box(c, 0.0), 0.005) == pytest.approx(0.05, abs=0.002)
+    assert pad_meets_first(c, _turned_box(c, 0.0), 0.005, FINE) == pytest.approx(0.05, abs=0.002)
+    # Before the touches have found the object, it may be so far off that the corner lands beside the pad.
+    assert pad_meets_first(c, _turned_box(c, 0.0), 0.005, COARSE) is None
     across = np.unique(np.round(c.pad_points[:, 1], 6))  # the line runs along x: across the pad is y
     pad_edge = across.max() + (across[1] - across[0]) / 2  # its samples stand in the middles of their squares
-    inside_but_near_edge = pad_edge - SEEN_OFF_M / 2
-    # The corner lands on the pad as seen, but 3 mm off it would land on the strip beside it.
-    assert pad_meets_first(c, _turned_box(c, inside_but_near_edge), 0.005) is None
+    inside_but_near_edge = pad_edge - FINE.across_m / 2
+    # The corner lands on the pad as seen, but as far off as the seen object may be it lands beside it.
+    assert pad_meets_first(c, _turned_box(c, inside_but_near_edge), 0.005, FINE) is None
+    assert pad_meets_first(c, _turned_box(c, inside_but_near_edge), 0.005, FINE.__class__(0.0, 0.0)) is not None
 
 
 def test_a_wall_met_face_on_is_touched_where_it_stands(setup):  # noqa: F811
     c = _line(setup)
     face_x = float(c.pad_points[:, 0].max())
     wall = _box_solid([face_x + 0.04 + 0.03, c.start[1]], [0.06, 0.2], 0.0, float(c.start[2]) + 0.012)
-    assert pad_meets_first(c, wall, 0.005) == pytest.approx(0.04, abs=0.002)
+    assert pad_meets_first(c, wall, 0.005, COARSE) == pytest.approx(0.04, abs=0.002)
 
 
-def test_a_seen_top_is_carried_down_as_walls():
-    top = np.column_stack([np.random.default_rng(0).uniform(-0.02, 0.02, (200, 2)), np.full(200, 0.1)])
-    solid = seen_solid(np.zeros((0, 3)), top, 0.07)
-    assert solid[:, 2].min() == pytest.approx(0.07, abs=1e-9) and solid[:, 2].max() < 0.1
-    assert np.abs(solid[:, :2]).max() <= 0.021
+def _box_top(half_x, half_y, z, pitch=0.001):
+    x, y = np.meshgrid(np.arange(-half_x, half_x + 1e-9, pitch), np.arange(-half_y, half_y + 1e-9, pitch))
+    return np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z)])
+
+
+def test_the_seen_top_is_carried_down_its_outline_only():
+    surface, normals = seen_surface(_box_top(0.03, 0.02, 0.1), 0.07)
+    walls = surface[normals[:, 2] == 0]
+    assert walls[:, 2].min() == pytest.approx(0.07) and walls[:, 2].max() < 0.1
+    # Every wall point stands on the outline, none inside it.
+    assert np.all((np.abs(walls[:, 0]) >= 0.029) | (np.abs(walls[:, 1]) >= 0.019))
+    # Their normals point out: on the +x wall along +x, on the -y wall along -y.
+    n = normals[normals[:, 2] == 0]
+    side_x = (walls[:, 0] > 0.0295) & (np.abs(walls[:, 1]) < 0.015)  # off the corners (there: 45 deg)
+    side_y = (walls[:, 1] < -0.0195) & (np.abs(walls[:, 0]) < 0.025)
+    assert np.all(n[side_x, 0] > 0.9) and np.all(n[side_y, 1] < -0.9)
+
+
+def test_the_seen_surface_is_moved_to_where_the_touches_found_it():
+    top = _box_top(0.05, 0.04, 0.12)
+    surface, normals = seen_surface(top, 0.09)
+    truth = make_T(np.array([[np.cos(0.05), -np.sin(0.05), 0], [np.sin(0.05), np.cos(0.05), 0], [0, 0, 1]]),
+                   [0.012, -0.008, -0.002])  # the object really stands 14 mm and 3 deg off, 2 mm lower
+    rng = np.random.default_rng(5)
+    # Contacts on three walls and the top, where the object really is (a few per touch, 0.2 mm noise).
+    local = np.vstack([np.column_stack([np.full(8, 0.05), rng.uniform(-0.03, 0.03, 8), rng.uniform(0.1, 0.115, 8)]),
+                       np.column_stack([rng.uniform(-0.04, 0.04, 8), np.full(8, -0.04), rng.uniform(0.1, 0.115, 8)]),
+                       np.column_stack([np.full(8, -0.05), rng.uniform(-0.03, 0.03, 8), rng.uniform(0.1, 0.115, 8)]),
+                       np.column_stack([rng.uniform(-0.04, 0.04, (10, 2)), np.full(10, 0.12)])])
+    contacts = apply(truth, local) + rng.normal(0, 0.0002, local.shape)
+    facing = np.repeat([[1.0, 0, 0], [0, -1.0, 0], [-1.0, 0, 0], [0, 0, 1.0]], [8, 8, 8, 10], axis=0)
+    C, rms = localise(surface, normals, contacts, facing)
+    probe = np.array([[0.05, 0.04, 0.12], [-0.05, -0.04, 0.12], [0.05, -0.04, 0.1]])
+    assert np.abs(apply(C, probe) - apply(truth, probe)).max() < 0.001 and rms < 0.001
 
 
 def test_the_object_is_its_largest_cluster_not_the_stray_table_returns():
