@@ -112,6 +112,16 @@ def _top_cells(top_points: np.ndarray) -> np.ndarray:
     return np.argwhere(grid) + lo
 
 
+def top_cover(top_points: np.ndarray) -> float:
+    """The share of the seen top's outline (closed and filled, ``_top_cells``) its returns land in: an
+    opaque top's returns fill most of it (0.77-0.89 on the simulated box, mug and spray bottle),
+    glass's scattered returns (background through it, mixed pixels) a third (0.30)."""
+    if not len(top_points):
+        return 0.0
+    raw = np.unique(np.round(top_points[:, :2] / SOLID_PITCH_M), axis=0)
+    return float(len(raw) / len(_top_cells(top_points)))
+
+
 def _levels(top_points: np.ndarray, floor_z: float) -> np.ndarray:
     return np.arange(floor_z, float(top_points[:, 2].max()), SOLID_PITCH_M)
 

@@ -85,3 +85,12 @@ def test_the_object_is_its_largest_cluster_not_the_stray_table_returns():
     kept = np.vstack([box, stray])[keep]
     assert keep[:3000].all() and keep[3000:].sum() <= 5  # a stray point may lie right under the box's edge
     assert kept[:, :2].min() > -0.011 and kept[:, :2].max() < 0.091
+
+
+def test_a_top_whose_returns_are_scattered_is_told_from_an_opaque_one():
+    from calibration.plan import top_cover
+
+    rng = np.random.default_rng(2)
+    opaque = _box_top(0.04, 0.03, 0.1, pitch=0.0018) + rng.normal(0, 0.0003, (1, 3)) * [1, 1, 0]
+    glass = opaque[rng.random(len(opaque)) < 0.3]  # a third of the pixels return from the glass, scattered
+    assert top_cover(opaque) > 0.7 and top_cover(glass) < 0.45

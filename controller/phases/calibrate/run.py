@@ -16,9 +16,10 @@ import numpy as np
 
 from calibration.grid import GridResult, calibrate_grid
 from calibration.insitu import CalibrationView, InsituResult, calibrate_eye_in_hand
-from controller.phases.calibrate.board_views import board_view, plan_board_views
+from calibration.plan import top_cover
 from calibration.table_plane import table_extrinsic
-from controller.phases.calibrate.touches import touch_object
+from controller.phases.calibrate.board_views import board_view, plan_board_views
+from controller.phases.calibrate.touches import seen_top, touch_object
 from controller.phases.calibrate.views import MIN_OBJECT_POINTS, capture, find_object, object_view, plan_views, survey
 from controller.phases.explore_actions import prepare_touching
 from core.errors import ConfigError, LimitViolation, SafetyStop
@@ -122,6 +123,13 @@ def _insitu(dev, cfg, out: CalibrationResult, n_views, n_touches, rng, seed, act
         out.problems.append(f"the survey view sees {len(found.object_world)} points of an object near "
                             f"calibration.object_hint_xyz={list(cfg.object_hint_xyz)}: none there, or it is "
                             "transparent (no depth); put an opaque object there or set the hint")
+        return
+    cover = top_cover(seen_top(found)[1])
+    if cover < cfg.min_top_cover:
+        out.problems.append(f"the survey's returns cover {cover:.0%} of the object's top (under calibration."
+                            f"min_top_cover={cfg.min_top_cover:.0%}): it is transparent or shiny, and neither its "
+                            "views nor the touches planned on them can be trusted; use an opaque object, or "
+                            "--method grid")
         return
     if before_touching is not None:
         before_touching()

@@ -55,9 +55,11 @@ class Margins:
 COARSE = Margins(0.012, 0.004)
 FINE = Margins(0.003, 0.003)  # after: the contacts' scatter and the seen outline's edge pixels
 LOCALISE_SPREAD = 0.2  # side contacts' directions (the smaller eigenvalue of their scatter) to localise
+LOCALISE_MIN_SIDES = 3  # side contacts first: two lines of contacts fit any shift and turn exactly
 LOCALISED_RMS_M = 0.002  # a localisation whose matched contacts lie farther is not trusted
-# Nor one that turns or shifts the object more than the start extrinsic's error (5 deg, 2 cm) can
-# have put it off: a few contacts matched to the wrong walls fit those too.
+# Nor one that turns or shifts the object more than the start extrinsic's error (2 cm and 5 deg,
+# which the camera's ~0.5 m lever makes up to 5 cm sideways) can have put it off: a few contacts
+# matched to the wrong walls fit those too.
 LOCALISE_MAX_TURN_DEG = 6.0
 LOCALISE_MAX_SHIFT_M = 0.05
 
@@ -131,7 +133,7 @@ def touch_object(dev, cfg, found, budget: int, opening_m: float, *, action=None,
 
 def spread_enough(directions: list) -> bool:
     """True when side contacts came from directions far enough apart to fix the object sideways."""
-    if len(directions) < 2:
+    if len(directions) < LOCALISE_MIN_SIDES:
         return False
     d = np.asarray(directions, float)
     d /= np.linalg.norm(d, axis=1, keepdims=True)
@@ -198,7 +200,7 @@ class TouchPlan:
 def plan_touches(dev, found, opening_m: float, grid_m: float) -> TouchPlan:
     """Side lines in the band under the top and top lines above seen top points, reachable and clear."""
     ex = dev.config.exploration
-    top_z = float(np.percentile(found.object_world[:, 2], 99)) if len(found.object_world) else found.hi[2]
+    top_z, top_points = seen_top(found)
     pads = pad_specs(dev.config.gripper, dev.config.tactile, opening_m, ex.voxel_m)
 
     def candidates(lo, hi):
@@ -211,7 +213,6 @@ def plan_touches(dev, found, opening_m: float, grid_m: float) -> TouchPlan:
     band_lo = np.array([found.lo[0], found.lo[1], top_z - SIDE_BAND_M])
     side = [c for c in candidates(band_lo, found.hi)
             if c.kind == "side" and c.start[2] <= top_z - SIDE_UNDER_TOP_M]
-    top_points = found.object_world[found.object_world[:, 2] > top_z - TOP_LAYER_M]
     top = []
     if len(top_points):
         seen = cKDTree(top_points[:, :2])
@@ -225,6 +226,14 @@ def plan_touches(dev, found, opening_m: float, grid_m: float) -> TouchPlan:
     solid = np.vstack([found.object_world, surface[np.abs(normals[:, 2]) < 0.5]])
     kept = [c for c in side + top if c.sensor in TOUCH_SENSORS]
     return TouchPlan(kept, solid, surface, normals, ex.voxel_m)
+
+
+def seen_top(found) -> tuple[float, np.ndarray]:
+    """The seen top's height (world z, m; the 99th percentile) and its points (within ``TOP_LAYER_M``)."""
+    if not len(found.object_world):
+        return float(found.hi[2]), np.zeros((0, 3))
+    top_z = float(np.percentile(found.object_world[:, 2], 99))
+    return top_z, found.object_world[found.object_world[:, 2] > top_z - TOP_LAYER_M]
 
 
 def pad_meets_first(touch, solid: np.ndarray, pitch_m: float, margins: Margins) -> float | None:
