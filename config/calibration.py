@@ -65,11 +65,11 @@ class CalibrationConfig(Section):
     touch_grid_m: PositiveFloat = 0.01
     # The guarded part of a calibration touch (m/s): a finger face flat on the clamped object reads
     # ~130 N per mm, so at exploration's 0.1 m/s (0.2 mm a 500 Hz period) the 50 N stop came two
-    # periods after the first felt contact.
-    touch_speed_m_s: PositiveFloat = 0.01
-    # The guarded part starts this far (m) before where the seen object predicts the pad meets it
-    # (the seen outline through the table-plane extrinsic: a few mm off at most).
-    touch_approach_m: PositiveFloat = 0.015
+    # periods after the first felt contact; at 2 cm/s a period adds ~5 N.
+    touch_speed_m_s: PositiveFloat = 0.02
+    # The guarded part starts this far (m) before where the seen object predicts the pad meets it,
+    # beyond how far the seen object may be off (``touches.COARSE``/``FINE``).
+    touch_approach_m: PositiveFloat = 0.01
     min_views: Annotated[int, Field(ge=1)] = 3  # fewer usable views: no leave-one-out, refuse
     min_contacts: Annotated[int, Field(ge=6)] = 40  # tactile points needed for a 6-DoF fit
     # The survey's returns must cover this share of the object's seen top, or it is transparent or

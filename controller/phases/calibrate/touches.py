@@ -27,6 +27,7 @@ from perception.occupancy import OccupancyGrid
 from planning.touches import first_meetings, pad_specs, touch_candidates
 
 TRANSIT_CLEARANCE_M = 0.05  # fingertips travel between touches this far above the object's region
+TRANSIT_SPEED_SCALE = 1.0  # of the arm's limits: the transit runs in free space above the object
 SIDE_BAND_M = 0.028  # side touches within this of the object's top (pad centre to finger root ~3 cm)
 TOP_SEEN_M = 0.006  # a top touch starts above a point the camera saw on the top, this close in xy
 TOP_LAYER_M = 0.015  # points this close to the highest are the top
@@ -266,9 +267,11 @@ def transit(dev, q_above, clear_z_m: float) -> None:
     T_base_world = invert(dev.T_world_ur5_base)
     T_now = dev.T_world_ur5_base @ dev.ur5.model.fk(dev.ur5.joint_state().q)
     if T_now[2, 3] < height_m:
-        dev.ur5.move_pose(T_base_world @ make_T(T_now[:3, :3], [*T_now[:2, 3], height_m]), linear=True)
+        dev.ur5.move_pose(T_base_world @ make_T(T_now[:3, :3], [*T_now[:2, 3], height_m]), linear=True,
+                          speed_scale=TRANSIT_SPEED_SCALE)
     if q_above is None:
         return
     T_goal = dev.T_world_ur5_base @ dev.ur5.model.fk(q_above)
-    dev.ur5.move_pose(T_base_world @ make_T(T_goal[:3, :3], [*T_goal[:2, 3], max(height_m, T_goal[2, 3])]), linear=True)
-    dev.ur5.move_pose(T_base_world @ T_goal, linear=True)
+    dev.ur5.move_pose(T_base_world @ make_T(T_goal[:3, :3], [*T_goal[:2, 3], max(height_m, T_goal[2, 3])]), linear=True,
+                      speed_scale=TRANSIT_SPEED_SCALE)
+    dev.ur5.move_pose(T_base_world @ T_goal, linear=True, speed_scale=TRANSIT_SPEED_SCALE)
