@@ -179,18 +179,27 @@ def truncated_cost(surfaces, X, tactile, gate_m: float) -> float:
 
 
 def _residual_inliers(surfaces, X, tactile, cfg, reports) -> list[int]:
-    """Views whose residual at the joint fit is in line with the others'; the rest are flagged."""
-    rms = {i: view_fit(s, X, tactile, cfg.refine_gate_m).rms_m for i, s in surfaces.items()}
-    valid = [r for r in rms.values() if np.isfinite(r)]
+    """Views whose residual at the joint fit is in line with the others', and on whose surface as many
+    tactile points lie; the rest are flagged. A view far off keeps a small residual on the few
+    points its gate still takes (a flange 2 cm / 3 deg off: 17-30 matched, the others 87-141)."""
+    fits = {i: view_fit(s, X, tactile, cfg.refine_gate_m) for i, s in surfaces.items()}
+    valid = [f.rms_m for f in fits.values() if np.isfinite(f.rms_m)]
     limit = max(cfg.residual_floor_m, cfg.residual_k * float(np.median(valid))) if valid else 0.0
+    fewest = cfg.outlier_match_share * float(np.median([f.matched for f in fits.values()]))
     inliers = []
-    for i, r in rms.items():
-        if np.isfinite(r) and r <= limit:
+    for i, f in fits.items():
+        r = f.rms_m
+        if np.isfinite(r) and r <= limit and f.matched >= fewest:
             inliers.append(i)
             continue
         reports[i].outlier = True
-        reports[i].reasons.append(f"its residual at the joint fit, {r * 1000:.2f} mm RMS, exceeds {limit * 1000:.2f} mm "
-                                  "(the object moved, or the flange pose of this view is wrong)")
+        if not (np.isfinite(r) and r <= limit):
+            reports[i].reasons.append(f"its residual at the joint fit, {r * 1000:.2f} mm RMS, exceeds {limit * 1000:.2f} mm "
+                                      "(the object moved, or the flange pose of this view is wrong)")
+        else:
+            reports[i].reasons.append(f"only {f.matched} tactile points lie on its surface at the joint fit, under "
+                                      f"{cfg.outlier_match_share:.0%} of the views' median (the object moved, or the "
+                                      "flange pose of this view is wrong)")
     return inliers
 
 

@@ -90,6 +90,8 @@ class CalibrationConfig(Section):
     # k times the views' median and the floor (depth noise alone gives ~0.5-1 mm).
     residual_k: PositiveFloat = 2.5
     residual_floor_m: PositiveFloat = 0.0015
+    # ... or when fewer tactile points than this share of the views' median lie on its surface.
+    outlier_match_share: Annotated[float, Field(ge=0, le=1)] = 0.4
     # A registration moving the camera farther did not converge; the per-view search covers this
     # much (translation plus the rotation times the viewing distance).
     max_correction_m: PositiveFloat = 0.03

@@ -34,6 +34,17 @@ def test_a_view_with_a_wrong_flange_pose_is_flagged_and_left_out():
     assert err_m < 5e-4 and err_deg < 0.05, (err_m, err_deg)
 
 
+def test_a_view_so_far_off_that_few_contacts_reach_its_surface_is_flagged():
+    """The benchmark's gross outlier (3 deg, 2 cm): its gate keeps a few points with a small residual."""
+    views, tactile, T_wb, X_true, X0 = make_scene(np.random.default_rng(3), depth_noise_m=0.0015)
+    views[2].T_base_flange = views[2].T_base_flange @ exp_se3(np.array([0.0, np.radians(3), 0.0, 0.02, 0.0, 0.0]))
+    result = calibrate_eye_in_hand(views, tactile, T_wb, X0, CFG)
+    assert result.outliers == [2]
+    assert "tactile points lie on its surface" in " ".join(result.views[2].reasons)
+    err_m, err_deg = pose_error(result.T, X_true)
+    assert err_m < 1e-3 and err_deg < 0.1, (err_m, err_deg)
+
+
 def test_leave_one_out_spread_grows_with_noise():
     quiet = calibrate_eye_in_hand(*_args(make_scene(np.random.default_rng(3))), CFG)
     noisy = calibrate_eye_in_hand(*_args(make_scene(np.random.default_rng(3), depth_noise_m=0.0015)), CFG)
