@@ -101,25 +101,32 @@ SOLID_PITCH_M = 0.002  # the seen top carried down as points this far apart (m)
 TOP_CLOSING_CELLS = 3  # the seen top's cells closed over gaps this wide: the camera's returns lie ~2 mm apart
 
 
-def _top_cells(top_points: np.ndarray) -> np.ndarray:
-    """(K,2) integer cells of the seen top at ``SOLID_PITCH_M``, its gaps between returns and its holes
-    (dropout) filled: an empty cell inside the top is not an edge of it."""
+def _top_grid(top_points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(returns, closed, lo): the seen top's cells at ``SOLID_PITCH_M`` that hold returns, the same
+    closed over the gaps between returns, and the grid's lowest cell."""
     raw = np.round(top_points[:, :2] / SOLID_PITCH_M).astype(np.int64)
     lo = raw.min(axis=0) - 2 * TOP_CLOSING_CELLS
     grid = np.zeros(tuple(raw.max(axis=0) - lo + 2 * TOP_CLOSING_CELLS + 1), bool)
     grid[tuple((raw - lo).T)] = True
-    grid = binary_fill_holes(binary_closing(grid, np.ones((TOP_CLOSING_CELLS, TOP_CLOSING_CELLS), bool)))
-    return np.argwhere(grid) + lo
+    return grid, binary_closing(grid, np.ones((TOP_CLOSING_CELLS, TOP_CLOSING_CELLS), bool)), lo
+
+
+def _top_cells(top_points: np.ndarray) -> np.ndarray:
+    """(K,2) integer cells of the seen top, its gaps between returns and its holes (dropout, a mug's
+    opening) filled: an empty cell inside the top is not an edge of it."""
+    _, closed, lo = _top_grid(top_points)
+    return np.argwhere(binary_fill_holes(closed)) + lo
 
 
 def top_cover(top_points: np.ndarray) -> float:
-    """The share of the seen top's outline (closed and filled, ``_top_cells``) its returns land in: an
-    opaque top's returns fill most of it (0.77-0.89 on the simulated box, mug and spray bottle),
-    glass's scattered returns (background through it, mixed pixels) a third (0.30)."""
+    """The share of the seen top's cells, closed over the gaps between returns (not its holes: a mug's
+    rim is a ring), that its returns land in: an opaque top's returns fill most of them (0.76-0.89
+    on the simulated box, mugs and spray bottle), glass's scattered returns (background through
+    it, mixed pixels) far fewer (0.38)."""
     if not len(top_points):
         return 0.0
-    raw = np.unique(np.round(top_points[:, :2] / SOLID_PITCH_M), axis=0)
-    return float(len(raw) / len(_top_cells(top_points)))
+    returns, closed, _ = _top_grid(top_points)
+    return float(returns.sum() / closed.sum())
 
 
 def _levels(top_points: np.ndarray, floor_z: float) -> np.ndarray:

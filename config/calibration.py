@@ -73,7 +73,7 @@ class CalibrationConfig(Section):
     min_views: Annotated[int, Field(ge=1)] = 3  # fewer usable views: no leave-one-out, refuse
     min_contacts: Annotated[int, Field(ge=6)] = 40  # tactile points needed for a 6-DoF fit
     # The survey's returns must cover this share of the object's seen top, or it is transparent or
-    # shiny and the calibration refuses it before touching (opaque 0.77-0.89, glass 0.30 in the sim).
+    # shiny and the calibration refuses it before touching (opaque 0.76-0.89, glass 0.38 in the sim).
     min_top_cover: Annotated[float, Field(ge=0, le=1)] = 0.5
     view_points: Annotated[int, Field(ge=100)] = 1500  # visual points per view given to S-TIQF
     # The object's region for touch planning is the first view's cloud, through the current

@@ -94,3 +94,7 @@ def test_a_top_whose_returns_are_scattered_is_told_from_an_opaque_one():
     opaque = _box_top(0.04, 0.03, 0.1, pitch=0.0018) + rng.normal(0, 0.0003, (1, 3)) * [1, 1, 0]
     glass = opaque[rng.random(len(opaque)) < 0.3]  # a third of the pixels return from the glass, scattered
     assert top_cover(opaque) > 0.7 and top_cover(glass) < 0.45
+    # An open mug's rim: a ring of returns round an empty opening is opaque, not scattered.
+    r = np.hypot(opaque[:, 0], opaque[:, 1])
+    ring = opaque[(r > 0.022) & (r < 0.028)]
+    assert top_cover(ring) > 0.7
