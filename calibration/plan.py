@@ -241,9 +241,6 @@ def _direction_bins(directions: np.ndarray) -> np.ndarray:
 
 def _bins_near(wanted: np.ndarray, b: int) -> np.ndarray:
     """Which wanted bins may hold a direction within 46 deg of a direction in bin ``b``."""
-    same = wanted == b
-    if b >= 2:
-        side = wanted >= 2
-        ring = np.abs(((wanted - 2) - (b - 2) + 4) % 8 - 4) <= 1
-        return same | (side & ring)
-    return same
+    if b < 2:  # up or down: only the same
+        return wanted == b
+    return (wanted >= 2) & (np.abs((wanted - b + 4) % 8 - 4) <= 1)  # the same azimuth or a neighbour

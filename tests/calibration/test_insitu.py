@@ -24,10 +24,15 @@ def test_exact_recovery_on_noise_free_data():
     assert all(v.residual_rms_mm < 1.0 for v in result.views)
 
 
+def _with_view_2_moved(rng, shift_m: float, **scene):
+    """The calibration of a scene whose view 2 reports its flange 3 deg and ``shift_m`` off; (result, truth)."""
+    views, tactile, T_wb, X_true, X0 = make_scene(rng, **scene)
+    views[2].T_base_flange = views[2].T_base_flange @ exp_se3(np.array([0.0, np.radians(3), 0.0, shift_m, 0.0, 0.0]))
+    return calibrate_eye_in_hand(views, tactile, T_wb, X0, CFG), X_true
+
+
 def test_a_view_with_a_wrong_flange_pose_is_flagged_and_left_out():
-    views, tactile, T_wb, X_true, X0 = make_scene(np.random.default_rng(2))
-    views[2].T_base_flange = views[2].T_base_flange @ exp_se3(np.array([0.0, np.radians(3), 0.0, 0.01, 0.0, 0.0]))
-    result = calibrate_eye_in_hand(views, tactile, T_wb, X0, CFG)
+    result, X_true = _with_view_2_moved(np.random.default_rng(2), 0.01)
     assert result.outliers == [2]
     assert "residual" in " ".join(result.views[2].reasons)
     err_m, err_deg = pose_error(result.T, X_true)
@@ -36,9 +41,7 @@ def test_a_view_with_a_wrong_flange_pose_is_flagged_and_left_out():
 
 def test_a_view_so_far_off_that_few_contacts_reach_its_surface_is_flagged():
     """The benchmark's gross outlier (3 deg, 2 cm): its gate keeps a few points with a small residual."""
-    views, tactile, T_wb, X_true, X0 = make_scene(np.random.default_rng(3), depth_noise_m=0.0015)
-    views[2].T_base_flange = views[2].T_base_flange @ exp_se3(np.array([0.0, np.radians(3), 0.0, 0.02, 0.0, 0.0]))
-    result = calibrate_eye_in_hand(views, tactile, T_wb, X0, CFG)
+    result, X_true = _with_view_2_moved(np.random.default_rng(3), 0.02, depth_noise_m=0.0015)
     assert result.outliers == [2]
     assert "tactile points lie on its surface" in " ".join(result.views[2].reasons)
     err_m, err_deg = pose_error(result.T, X_true)
