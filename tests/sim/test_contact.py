@@ -140,3 +140,30 @@ def test_a_plate_pushed_off_its_pedestal_falls_to_the_table(sim_config):
         assert abs(lo[2]) < 1e-6 and hi[2] < 0.01 and fallen.relation == "fallen_from:pedestal"
         assert fallen.T_world_object[1, 3] > -0.10  # it went the way it was pushed before it fell
         np.testing.assert_array_equal(cell.world.object("pedestal").T_world_object[:3, 3], [0.10, -0.12, 0.0])
+
+
+@pytest.mark.parametrize("tip_above_underside_m", [0.0015, 0.0048])
+def test_a_plate_swept_near_its_faces_is_pushed_not_pressed(sim_config, tip_above_underside_m):
+    """A 6 mm plate turned 40 deg, swept from the side with the fingertips 1.5 mm above its underside or
+    1.2 mm under its top: the finger's points go in further than their distance to that face, whose
+    normal (up or down) said "pressing", so the plate never gave way and the UR5 protective-stopped
+    at 50 N. The contact keeps the face the finger came in through: the plate slides off and falls."""
+    from core.transforms import make_T
+    from sim_fakes.world import SimObject, make_shape
+
+    pedestal = box_object("pedestal", (0.04, 0.04, 0.10), (0.10, -0.12))
+    plate_shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.08, size_y=0.08, size_z=0.006)
+    yaw = np.radians(40.0)
+    R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
+    plate = SimObject("plate", "clutter", plate_shape, "opaque", np.ones(3), make_T(R, [0.10, -0.12, 0.1005]),
+                      relation="resting_on:pedestal")
+    with bare_cell(sim_config, [pedestal, plate]) as cell:
+        cell.gripper.activate()
+        cell.gripper.move(0.0, 0.1, 20.0)
+        tip_z = 0.1005 + tip_above_underside_m
+        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.20), 0.15))
+        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.20), tip_z), linear=True)
+        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.05), tip_z), linear=True)
+        assert cell.ur5.safety_state() == SafetyState.NORMAL
+        fallen = cell.world.object("plate")
+        assert fallen.relation == "fallen_from:pedestal" and abs(fallen.world_bounds()[0][2]) < 1e-6
