@@ -516,7 +516,8 @@ class DeclutterConfig(Section):
     overlap edges when footprints share ``min_overlap_area_m2`` and one top is
     ``overlap_height_margin_m`` higher. Actions: a grasp when the object's width along
     the closing axis plus ``grasp_margin_m`` fits ``grasp_max_width_m``; a push of
-    ``push_distance_m``; grasped objects go to ``drop_zone_xy_m``. At most
+    ``push_distance_m``; grasped objects go to ``drop_zone_xy_m``. The jaws close with
+    ``grasp_force_n`` (N), a shallow pinch of a flat edge with ``pinch_force_n``. At most
     ``action_budget`` actions (retries included) per phase. A target seen to move more than
     ``target_motion_limit_m`` between two top views ends the phase held.
     """
@@ -539,6 +540,10 @@ class DeclutterConfig(Section):
     grasp_max_width_m: PositiveFloat = 0.13
     grasp_margin_m: PositiveFloat = 0.02
     grasp_depth_m: PositiveFloat = 0.025
+    grasp_force_n: PositiveFloat = 60.0
+    # A flat object's edge pinched shallower than a full grip (a lid on the target, 3 mm): the
+    # 2F-140's lowest force. Harder, the pads sink in further than the edge is deep and slide over it.
+    pinch_force_n: PositiveFloat = 10.0
     push_distance_m: PositiveFloat = 0.12
     push_height_m: PositiveFloat = 0.015
     approach_height_m: PositiveFloat = 0.12

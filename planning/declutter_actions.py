@@ -41,6 +41,8 @@ from perception.segmentation import flat_level
 from planning.touches import _body_clear
 
 GRASP_TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 90.0)
+EDGE_AXIS_MIN_M = 0.02  # a footprint side this long is a face the jaws may close on
+SAME_AXIS_COS = np.cos(np.radians(5.0))  # closing axes within 5 deg are one
 PUSH_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
 FINGER_MARGIN_M = 0.004  # clearance kept between a finger and anything it must not touch
 PUSH_STANDOFF_M = 0.008  # the fingers come down this far behind the object
@@ -53,6 +55,10 @@ CARRY_CLEARANCE_M = 0.01  # a carried object's lowest possible point passes this
 TRANSIT_CLEARANCE_M = 0.05  # joint-space moves start and end with the fingertips this far above every object seen
 JOINT_PATH_SAMPLES = 16  # a joint-space move is checked at this many configurations along it
 LID_BITE_M = 0.003  # sweeping a flat object off the target, the fingertips are this far below its seen level
+# Pinching a flat object beside what it lies on, this far under its seen level: a 3 mm bite plus the 2 mm
+# the fingertips stand off their planned height (the arm's and mount's true geometry: a 4.4 mm lid kept
+# 1.4 mm of a planned 3.5 mm bite, and the jaws slid over it).
+LID_PINCH_BITE_M = 0.005
 # A flat top is pinched this far below its seen level at most (the grip a shallow grasp keeps,
 # MIN_GRIP_M), over the target no lower than its own seen bottom: a top view reads flat tops 1-3 mm
 # high (depth noise through the 3x3 median), and the simulated jaws slide over an edge they overlap by
@@ -76,6 +82,7 @@ class Step:
     T_world_gripper: np.ndarray | None = None
     linear: bool = False
     width_m: float = 0.0
+    force_n: float | None = None  # gripper steps: the grip force (N); None: the executor's default
 
 
 @dataclass
@@ -219,9 +226,11 @@ def seen_level(obj) -> tuple[float, float]:
     return flat_level(obj.points[:, 2])
 
 
-def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, bool, float] | None:
-    """(lowest fingertip height m, pinch, base m) that stays clear of what ``obj`` lies on, or None when it
-    lies on nothing; ``base`` is the highest seen top of what it lies on (0 when none is seen).
+def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, bool, float, float] | None:
+    """(lowest fingertip height m, pinch, base m, own m) that stays clear of what ``obj`` lies on, or None
+    when it lies on nothing; ``base`` is the highest seen top of what it lies on (0 when none is seen),
+    ``own`` the lowest from ``obj``'s own seen surface alone (fingers that close beside what it lies on,
+    never over it, need only that).
 
     ``obj`` lies on another object when their footprints share ``min_overlap_area_m2`` and its top is
     ``overlap_height_margin_m`` higher (the graph's overlap rule), or when it is seen covering the target.
@@ -242,11 +251,12 @@ def support_floor(obj, others, target, cfg: DeclutterConfig) -> tuple[float, boo
     on_target = covers or any(getattr(o, "is_target", False) or o is target for o in under)
     if not flat:
         own = seen_bottom(obj)
-    elif on_target:  # no lower than its seen bottom: the target's true top may hide just under it
-        own = max(level - LID_GRIP_M, seen_bottom(obj))
+    elif on_target:  # no lower than its seen bottom (the target's true top may hide just under it), but
+        # at least the sweep's bite: a lid seen only from above has its seen bottom 1-2 mm under its level
+        own = min(max(level - LID_GRIP_M, seen_bottom(obj)), level - LID_BITE_M)
     else:
         own = level - LID_GRIP_M
-    return max([own, *(t + FINGER_MARGIN_M for t in tops)]), flat, max(tops, default=0.0)
+    return max([own, *(t + FINGER_MARGIN_M for t in tops)]), flat, max(tops, default=0.0), own
 
 
 def _unknown_height(others) -> list[np.ndarray]:
@@ -280,15 +290,30 @@ def _rot(v, deg):
     return np.array([np.cos(a) * v[0] - np.sin(a) * v[1], np.sin(a) * v[0] + np.cos(a) * v[1]])
 
 
-def grasp_candidates(obj, ctx: ActionContext):
-    """(closing axis, centre xy, width) for every turn whose contacts are antipodal and fit the stroke."""
-    fp = obj.footprint
+def closing_axes(footprint: np.ndarray) -> list[np.ndarray]:
+    """Closing axes (unit, world xy) to try on a convex footprint: across each of its sides at least
+    ``EDGE_AXIS_MIN_M`` long, the narrowest first (the jaws then close on two faces, not on two
+    corners: a leaning slab's footprint is a turned parallelogram whose principal axes meet its sides
+    at 10-20 deg), then the footprint's narrow principal axis and its turns (``GRASP_TURNS_DEG``)."""
+    fp = footprint
     centre = fp.mean(axis=0)
     cov = np.cov((fp - centre).T) if len(fp) > 2 else np.eye(2)
     narrow = np.linalg.eigh(cov)[1][:, 0]
+    sides = np.roll(fp, -1, axis=0) - fp
+    across = [np.array([-d[1], d[0]]) / np.linalg.norm(d) for d in sides if np.linalg.norm(d) >= EDGE_AXIS_MIN_M]
+    across.sort(key=lambda c: float(np.ptp(fp @ c)))
+    axes: list[np.ndarray] = []
+    for c in [*across, *(_rot(narrow, turn) for turn in GRASP_TURNS_DEG)]:
+        if all(abs(float(c @ a)) < SAME_AXIS_COS for a in axes):
+            axes.append(c)
+    return axes
+
+
+def grasp_candidates(obj, ctx: ActionContext):
+    """(closing axis, centre xy, width) for every closing axis whose contacts are antipodal and fit the stroke."""
+    fp = obj.footprint
     half_pad = ctx.gripper.finger.width / 2
-    for turn in GRASP_TURNS_DEG:
-        c = _rot(narrow, turn)
+    for c in closing_axes(fp):
         x = np.array([-c[1], c[0]])
         proj = fp @ c
         width = float(proj.max() - proj.min())
@@ -321,6 +346,19 @@ def _body_clear_tip_z(centre, c, others, ctx: ActionContext) -> float:
     return floor
 
 
+def _closing_clear(clutter: np.ndarray, centre, c, width: float, open_w: float, tip_z: float, g) -> bool:
+    """No seen point of another object in either finger's path, from where it comes down (``open_w``
+    open) to the object's edge (``width`` along ``c``), above ``tip_z`` (less a finger margin)."""
+    x = np.array([-c[1], c[0]])
+    outer, inner = open_w / 2 + g.finger.thickness, width / 2
+    for side in (1.0, -1.0):
+        mid = centre + side * c * 0.5 * (outer + inner)
+        if _points_in_finger(clutter, mid, x, c, g.finger.width / 2 + FINGER_MARGIN_M,
+                             0.5 * (outer - inner) + FINGER_MARGIN_M, tip_z - FINGER_MARGIN_M):
+            return False
+    return True
+
+
 def _contact_interval(fp: np.ndarray, band: np.ndarray, x: np.ndarray) -> tuple[float, float]:
     """(min, max) along ``x`` of the footprint vertices in a contact band."""
     along = fp[band] @ x
@@ -340,11 +378,14 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
     highest_tip_z = top - min(MIN_GRIP_M, 0.7 * top)
     lying = support_floor(obj, others, target, cfg)
     base_z = 0.0  # what the object stands on: a carried object reaches at most this far below its grasp
+    beside_tip_z = None  # a pinch whose fingers close beside what the object lies on: its own floor only
     if lying is not None:
-        floor, pinch, base_z = lying
+        floor, pinch, base_z, own = lying
         if pinch:  # a flat object on another: its edge pinched, never lower, never higher
             highest_tip_z = seen_level(obj)[0] - LID_BITE_M
-        if floor > highest_tip_z + 1e-9:
+            beside_tip_z = min(own, seen_level(obj)[0] - LID_PINCH_BITE_M)
+            beside_tip_z = beside_tip_z if beside_tip_z < floor else None
+        if min(floor, own if pinch else floor) > highest_tip_z + 1e-9:
             return None, (f"{obj.name}: lies on another object and shows too little of its own side above it "
                           f"({max(top - floor, 0) * 1000:.0f} mm) to grasp without the fingers reaching what is under it")
         nominal_tip_z = floor
@@ -357,7 +398,14 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
     for c, centre, width in grasp_candidates(obj, ctx):
         open_w = min(g.stroke_m, width + cfg.grasp_margin_m)
         x = np.array([-c[1], c[0]])
-        tip_z = max(nominal_tip_z, _body_clear_tip_z(centre, c, others, ctx))
+        body_z = _body_clear_tip_z(centre, c, others, ctx)
+        tip_z = max(nominal_tip_z, body_z)
+        if tip_z > highest_tip_z + 1e-9 and beside_tip_z is not None and max(beside_tip_z, body_z) <= highest_tip_z \
+                and _closing_clear(clutter, centre, c, width, open_w, max(beside_tip_z, body_z), g):
+            # What it lies on is hidden under it, inside its footprint, and the jaws stop at its edge: fingers
+            # that close through seen-free space pinch it under the tops of what it lies on (a 5 mm lid on
+            # the target, whose seen top is 3 mm under the lid's, sweeps or pinches nowhere else).
+            tip_z = max(beside_tip_z, body_z)
         if tip_z > highest_tip_z + 1e-9:
             why = (f"{obj.name}: the gripper body clears its neighbours only with the fingertips at "
                    f"{tip_z * 1000:.0f} mm, too shallow on a {top * 1000:.0f} mm object")
@@ -385,12 +433,16 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
         if not ok:
             why = f"{obj.name}: grasp {why_not}"
             continue
+        # A shallow pinch of a flat edge closes lightly: harder, the pads sink in deeper than the edge.
+        shallow = lying is not None and lying[1] and seen_level(obj)[0] - tip_z < LID_GRIP_M - 1e-9
+        force = cfg.pinch_force_n if shallow else cfg.grasp_force_n
         steps = [Step("gripper", "open", width_m=open_w), Step("move", "pre-grasp", T_pre),
-                 Step("move", "descend", T_grasp, linear=True), Step("gripper", "close", width_m=0.0),
+                 Step("move", "descend", T_grasp, linear=True), Step("gripper", "close", width_m=0.0, force_n=force),
                  Step("move", "lift", T_lift, linear=True), Step("move", "carry", T_drop),
                  Step("gripper", "release", width_m=open_w)]
         return ActionPlan("grasp", obj.name, steps, {"width_m": width, "open_m": open_w,
-                                                     "closing_axis_xy": c.tolist(), "tip_z_m": tip_z}), ""
+                                                     "closing_axis_xy": c.tolist(), "tip_z_m": tip_z,
+                                                     "force_n": force}), ""
     return None, why
 
 

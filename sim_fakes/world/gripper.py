@@ -159,6 +159,9 @@ class SimGripper(Gripper):
         if 2 * self.friction * force_n >= mass_kg(obj, self.density) * G:
             self.held = obj.name
             self._T_gripper_object = invert(self.gripper_pose()) @ obj.T_world_object
+            kind, _, on = obj.relation.partition(":")
+            if kind in ("resting_on", "leaning_on"):  # lifted off: it no longer rests on that (nor falls with it)
+                obj.relation = f"lifted_from:{on}"
             release_dependents(self.world, obj)
 
     def follow(self) -> None:

@@ -23,6 +23,10 @@ from config.schema import FingerGeometry
 from core.transforms import apply, rotate
 from sim_fakes.world.world import World
 
+HEAD_ON_COS = 0.9  # a sample whose nearest surface faces its pad within ~25 deg presses that face
+PAD_MARCH_MAX_M = 0.005  # deeper along the pad's normal than this, the sample ran in another way
+PAD_MARCH_STEPS = 12
+PAD_MARCH_TOLERANCE_M = 1e-4
 FACE_NORMALS = {"inner": np.array([0.0, 1.0, 0.0]), "outer": np.array([0.0, -1.0, 0.0]), "tip": np.array([0.0, 0.0, 1.0])}
 
 
@@ -76,9 +80,12 @@ def pad_load(world: World, T_world_finger: np.ndarray, samples: PadSamples, *, k
     if inside.any():
         idx = np.flatnonzero(inside)
         grad = np.zeros((len(idx), 3))
+        back = -rotate(T_world_finger, samples.normals[idx])  # world: the way out, back into the finger
         for index in np.unique(owner[idx]):
             mine = owner[idx] == index
-            grad[mine] = world.objects[index].surface_normals(pts[idx[mine]])
+            obj = world.objects[index]
+            grad[mine] = obj.surface_normals(pts[idx[mine]])
+            depth[idx[mine]] = _pad_penetration(obj, pts[idx[mine]], depth[idx[mine]], grad[mine], back[mine])
         n_obj = rotate(np.linalg.inv(T_world_finger), grad)
         magnitude = k_sample * depth[idx]
         into = -samples.normals[idx]
@@ -104,3 +111,33 @@ def kernel_weights(layout: TaxelLayout, pads, samples: PadSamples, sigma_m: floa
         W[np.ix_(taxels, np.flatnonzero(mine))] = np.exp(-0.5 * d2 / sigma_m ** 2) * pad.pitch_m ** 2 / (
             2 * np.pi * sigma_m ** 2)
     return W
+
+
+def _pad_penetration(obj, points: np.ndarray, nearest_m: np.ndarray, normals: np.ndarray,
+                     back: np.ndarray) -> np.ndarray:
+    """How far (m) each pad sample inside ``obj`` is pressed in: along the pad's normal (``back``, world,
+    the way out), where the nearest surface faces another way.
+
+    A sample pressed into an edge lies nearer the edge's other face than the face it pressed: a 4 mm
+    lid's edge pinched 3 mm deep read at most 1-2 mm however hard the jaws closed, never built the
+    set force, and the jaws slid over it. A sample whose way out along the pad's normal is longer than
+    ``PAD_MARCH_MAX_M`` (a finger's inner face run into the table from above) keeps its nearest-surface
+    depth, as does one pressing a face head-on (``HEAD_ON_COS``)."""
+    out = nearest_m.copy()
+    oblique = np.einsum("ij,ij->i", normals, back) < HEAD_ON_COS
+    if not oblique.any():
+        return out
+    p, moved = points[oblique].copy(), np.zeros(int(oblique.sum()))
+    open_ = np.ones(len(p), bool)
+    for _ in range(PAD_MARCH_STEPS):
+        d = -obj.signed_distance(p[open_])
+        done = d <= PAD_MARCH_TOLERANCE_M
+        open_[np.flatnonzero(open_)[done]] = False
+        if not open_.any():
+            break
+        step = np.maximum(d[~done], PAD_MARCH_TOLERANCE_M)
+        p[open_] += back[oblique][open_] * step[:, None]
+        moved[open_] += step
+    along = np.where(~open_ & (moved <= PAD_MARCH_MAX_M), moved, np.nan)
+    out[oblique] = np.where(np.isfinite(along), np.maximum(along, nearest_m[oblique]), nearest_m[oblique])
+    return out

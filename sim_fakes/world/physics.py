@@ -11,7 +11,8 @@ Everything is quasi-static (no velocities, no dynamics), documented in docs/simu
 - objects resting or leaning on an object that moves (or is lifted) fall to the
   table and lie at their lowest resting orientation where they were;
 - an object resting on another and pushed until its centre is no longer over that
-  object's footprint falls to the table the same way (it does not float on).
+  object's footprint tips over the edge and falls to the table beside it, on the push's
+  side (it does not float on, and does not land inside its support).
 A ``clamped`` object (``relation``; immobilised, as for a calibration) never gives way.
 Pushed objects are not checked against each other (a pushed object may overlap its
 neighbour); pushes are small in every phase the cell runs.
@@ -19,12 +20,15 @@ neighbour); pushes are small in every phase the cell runs.
 
 import numpy as np
 
-from core.polygons import contains, convex_footprint
+from core.polygons import contains, convex_footprint, polygon_distance
 from core.transforms import apply, make_T
 from sim_fakes.world.mesh_builders import shape_volume
 from sim_fakes.world.world import SimObject, World
 
 G = 9.81
+LANDING_GAP_M = 0.002  # an object tipped off its support lands this far beside it
+LANDING_STEP_M = 0.002
+MAX_LANDING_SHIFT_M = 0.3
 CLAMPED = "clamped"  # an object's relation when it is immobilised on the table (a calibration object)
 
 
@@ -72,17 +76,30 @@ def release_dependents(world: World, moved: SimObject) -> list[str]:
     return fallen
 
 
-def drop_if_unsupported(world: World, obj: SimObject) -> bool:
+def drop_if_unsupported(world: World, obj: SimObject, direction: np.ndarray | None = None) -> bool:
     """An object ``resting_on`` another whose centre (of its vertices' xy extent) has left that object's
-    footprint falls to the table; True when it fell."""
+    footprint falls to the table; True when it fell. Pushed along ``direction`` (world xy, unit), it tips
+    over the support's edge and lands beside it (moved on along the push until its footprint clears
+    the support's by ``LANDING_GAP_M``): dropped where its centre crossed the edge, half of it lay inside
+    the support."""
     kind, _, on = obj.relation.partition(":")
     if kind != "resting_on":
         return False
     verts = _world_vertices(obj)
     centre = 0.5 * (verts[:, :2].min(axis=0) + verts[:, :2].max(axis=0))
-    if contains(convex_footprint(_world_vertices(world.object(on))[:, :2]), centre[None]).any():
+    support = convex_footprint(_world_vertices(world.object(on))[:, :2])
+    if contains(support, centre[None]).any():
         return False
     obj.relation = f"fallen_from:{on}"
+    if direction is not None:
+        own = convex_footprint(verts[:, :2])
+        d = np.asarray(direction, float)[:2] / np.linalg.norm(direction[:2])
+        shift = 0.0
+        while polygon_distance(own + d * shift, support) < LANDING_GAP_M and shift < MAX_LANDING_SHIFT_M:
+            shift += LANDING_STEP_M
+        T = obj.T_world_object.copy()
+        T[:2, 3] += d * shift
+        world.set_pose(obj.name, T)
     drop_to_table(world, obj)
     return True
 
@@ -124,7 +141,7 @@ def push(world: World, obj: SimObject, direction: np.ndarray, depth_m: float, fo
     else:
         T[:3, 3] += horizontal * move
         world.set_pose(obj.name, T)
-        drop_if_unsupported(world, obj)
+        drop_if_unsupported(world, obj, horizontal)
     release_dependents(world, obj)
     return threshold
 

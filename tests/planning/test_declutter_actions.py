@@ -196,3 +196,42 @@ def test_no_finger_comes_down_over_an_object_of_unknown_height(ctx):
         start = plan.steps[2].T_world_gripper[:2, 3]
         assert polygon_distance(convex_footprint(start[None] + 0.03 * np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]])),
                                 glass.footprint) > 0
+
+
+def test_a_slanted_parallelogram_is_grasped_across_its_long_sides(ctx):
+    """A slab leaning on the target shows a parallelogram top view (here 17 cm along its sides, 6 cm
+    across them, its ends slanted 40 deg): its principal axes meet the long sides at an angle, so the
+    jaws closing along them (or 15 deg turns of them) met two corners, never two faces, and every
+    axis was refused; the closing axis across the long sides is tried first."""
+    g = np.linspace(-0.5, 0.5, 25)
+    uu, vv = np.meshgrid(g * 0.17, g * 0.06)
+    shear = np.tan(np.radians(40.0))
+    along, across = np.array([np.cos(0.35), np.sin(0.35)]), np.array([-np.sin(0.35), np.cos(0.35)])
+    xy = np.outer(uu.ravel() + shear * vv.ravel(), along) + np.outer(vv.ravel(), across) + [0.10, 0.0]
+    pts = np.column_stack([xy, np.full(len(xy), 0.12)])
+    slab = SimpleNamespace(name="slab", points=pts, footprint=convex_footprint(xy), height_m=0.12)
+    plan, why = plan_grasp(slab, [], ctx)
+    assert plan is not None, why
+    assert abs(np.array(plan.detail["closing_axis_xy"]) @ across) > np.cos(np.radians(3.0))
+    assert plan.detail["width_m"] == pytest.approx(0.06, abs=0.003)
+
+
+def test_a_lid_close_over_the_targets_seen_top_is_pinched_beside_it_lightly(ctx):
+    """A 5 mm lid (seen top 0.2625 m, seen only from above: its seen bottom 1.5 mm under it) on a target
+    whose rim shows at 0.2578 m: no sweep has the 7 mm it needs over that top, and a pinch above the top
+    plus a finger margin is no bite at all, so nothing could be done (bench seeds 4 and 8). What it lies
+    on is hidden under it, inside its footprint, and the jaws stop at its edge: fingers closing through
+    seen-free space pinch it 5 mm under its level, lightly (a hard squeeze slides over a 3 mm edge). A
+    seen rim in a finger's path keeps the fingers above the target's top."""
+    target = box("target", (0.0, -0.02), (0.07, 0.02), 0.2578)
+    target.is_target = True
+    lid_ = covering(box("lid", (0.0, 0.0), (0.08, 0.06), 0.2625), bottom_m=0.261)
+    lid_.level_m, lid_.flat_share = 0.2625, 1.0
+    plan, why = plan_removal(lid_, [target], target, ctx)
+    assert plan is not None and plan.kind == "grasp", why
+    assert plan.detail["tip_z_m"] == pytest.approx(0.2625 - 0.005, abs=1e-6)
+    assert plan.detail["force_n"] == ctx.declutter.pinch_force_n < ctx.declutter.grasp_force_n
+    rim = box("rim", (0.0, 0.0), (0.11, 0.11), 0.2578)  # the target's rim all round, in every finger's path
+    rim.is_target = True
+    plan, why = plan_removal(lid_, [rim], rim, ctx)
+    assert plan is None or plan.detail["tip_z_m"] >= 0.2578 + 0.004 - 1e-9

@@ -5,10 +5,17 @@ import numpy as np
 import pytest
 
 from core.errors import SafetyStop
+from core.polygons import convex_footprint, intersection_area
+from core.transforms import apply
 from drivers.interfaces import SafetyState
 from tests.sim_helpers import bare_cell, box_object, fingertip_z, gripper_down_at
 
-FREE_XY = (0.0, -0.25)  # on the UR5's side of the table, clear of the objects placed here
+FREE_XY = (0.0, -0.25)
+
+
+def _footprint(obj) -> np.ndarray:
+    verts = np.vstack([apply(obj.T_world_object, p.vertices) for p in obj.shape.parts])
+    return convex_footprint(verts[:, :2])  # on the UR5's side of the table, clear of the objects placed here
 
 
 def _tip_height_pose(cell, xy, tip_z):
@@ -140,6 +147,9 @@ def test_a_plate_pushed_off_its_pedestal_falls_to_the_table(sim_config):
         assert abs(lo[2]) < 1e-6 and hi[2] < 0.01 and fallen.relation == "fallen_from:pedestal"
         assert fallen.T_world_object[1, 3] > -0.10  # it went the way it was pushed before it fell
         np.testing.assert_array_equal(cell.world.object("pedestal").T_world_object[:3, 3], [0.10, -0.12, 0.0])
+        # It tipped over the edge and lies beside the pedestal (dropped where its centre crossed the edge,
+        # half of it lay inside the pedestal).
+        assert intersection_area(_footprint(fallen), _footprint(cell.world.object("pedestal"))) == 0.0
 
 
 @pytest.mark.parametrize("tip_above_underside_m", [0.0015, 0.0048])

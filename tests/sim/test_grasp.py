@@ -72,3 +72,31 @@ def test_a_thin_rod_between_the_probe_rows_is_gripped(sim_config):
         status = cell.gripper.move(0.0, 0.1, 20.0)
         assert status.object_detection == ObjectDetection.CONTACT_CLOSING
         assert 0.006 < status.width_m < 0.008
+
+
+def test_a_thin_lid_pinched_by_its_edge_is_held_and_lifted_off_its_support(sim_config):
+    """A 4 mm plate on a pedestal, its edges pinched 2 mm deep at 10 N: the pads' samples lie nearer the
+    plate's top or bottom face than its edge, and their depth, read to that face, never built the set
+    force, so the jaws slid over the edge (they closed to 0 mm). Pressed along the pad's normal, the edge
+    is held; lifted, the plate no longer rests on the pedestal, and does not fall when that is moved."""
+    from core.transforms import make_T
+    from sim_fakes.world import SimObject, make_shape
+    from sim_fakes.world.physics import release_dependents
+
+    pedestal = box_object("pedestal", (0.04, 0.04, 0.10), (0.10, -0.12))
+    shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.08, size_y=0.06, size_z=0.004)
+    plate = SimObject("plate", "clutter", shape, "opaque", np.ones(3), make_T(np.eye(3), [0.10, -0.12, 0.1005]),
+                      relation="resting_on:pedestal")
+    with bare_cell(sim_config, [pedestal, plate]) as cell:
+        cell.gripper.activate()
+        cell.gripper.move(0.09, 0.1, 20.0)
+        g = cell.truth.gripper
+        above_tips = g.finger_root_z_m + g.finger.length
+        cell.ur5.move_pose(gripper_down_at(cell, [0.10, -0.12, 0.20 + above_tips]))
+        cell.ur5.move_pose(gripper_down_at(cell, [0.10, -0.12, 0.1025 + above_tips]), linear=True)
+        status = cell.gripper.move(0.0, 0.1, 10.0)
+        assert status.object_detection == ObjectDetection.CONTACT_CLOSING and 0.055 < status.width_m < 0.06
+        cell.ur5.move_pose(gripper_down_at(cell, [0.10, -0.12, 0.20 + above_tips]), linear=True)
+        lifted = cell.world.object("plate")
+        assert lifted.T_world_object[2, 3] > 0.19 and lifted.relation == "lifted_from:pedestal"
+        assert release_dependents(cell.world, cell.world.object("pedestal")) == []

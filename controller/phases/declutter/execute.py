@@ -65,7 +65,8 @@ def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRe
     last_pose = None
     for step in plan.steps:
         if step.kind == "gripper":
-            status = devices.gripper.move(step.width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N, timeout_s=GRIPPER_TIMEOUT_S)
+            force = GRIPPER_FORCE_N if step.force_n is None else step.force_n
+            status = devices.gripper.move(step.width_m, GRIPPER_SPEED_M_S, force, timeout_s=GRIPPER_TIMEOUT_S)
             if plan.kind == "grasp" and step.label == "close":
                 record.held = status.object_detection == ObjectDetection.CONTACT_CLOSING
                 expected = plan.detail.get("width_m", np.inf) + JAW_WIDTH_TOLERANCE_M
