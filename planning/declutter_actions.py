@@ -271,6 +271,29 @@ def _over_unknown(region: np.ndarray, unknown: list[np.ndarray]) -> bool:
     return any(polygon_distance(region, fp) < FINGER_MARGIN_M for fp in unknown)
 
 
+def _outlines(others, target) -> list[tuple[np.ndarray, float]]:
+    """(seen outline, top m) of every other object of known height. The target's top counts as high as
+    the seen bottom of anything seen covering it: under a lid or behind a slab its seen top is a low
+    sliver (216 mm seen of 253)."""
+    out = []
+    for o in others:
+        if not np.isfinite(o.height_m) or len(o.footprint) < 3:
+            continue
+        top = o.height_m
+        if o is target:
+            top = max([top, *(seen_bottom(c) for c in others if getattr(c, "covers_target", False))])
+        out.append((np.asarray(o.footprint), top))
+    return out
+
+
+def _inside_outline(column: np.ndarray, outlines, tip_z: float) -> bool:
+    """A finger's column (world xy polygon) over another object's seen outline, with the fingertips below
+    its top (plus a margin). Its seen points alone miss what shows no depth inside the outline: a
+    transparent lid on the target; a finger came down on such a lid (protective stop, bench seed 5)."""
+    return any(tip_z < top + FINGER_MARGIN_M and polygon_distance(column, fp) < FINGER_MARGIN_M
+               for fp, top in outlines)
+
+
 def _finger_sweep(start_xy, end_xy, d, half_along, half_across) -> np.ndarray:
     """Convex polygon (world xy) the closed fingers cover from ``start_xy`` to ``end_xy`` (push along ``d``)."""
     x = np.array([-d[1], d[0]])
@@ -393,6 +416,7 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
     max_top = transit - TRANSIT_CLEARANCE_M
     unknown = _unknown_height(others)
     clutter = _other_points(others)
+    outlines = _outlines(others, target)
     obstacles = obstacle_boxes(others, ctx)
     why = f"{obj.name}: wider than the {cfg.grasp_max_width_m * 1000:.0f} mm grasp limit along every axis tried"
     for c, centre, width in grasp_candidates(obj, ctx):
@@ -416,8 +440,8 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
             if _points_in_finger(clutter, finger_xy, x, c, g.finger.width / 2 + FINGER_MARGIN_M,
                                  g.finger.thickness / 2 + FINGER_MARGIN_M, tip_z - FINGER_MARGIN_M):
                 blocked = True
-            if _over_unknown(_finger_sweep(finger_xy, finger_xy, c, g.finger.thickness / 2, g.finger.width / 2),
-                             unknown):
+            column = _finger_sweep(finger_xy, finger_xy, c, g.finger.thickness / 2, g.finger.width / 2)
+            if _over_unknown(column, unknown) or _inside_outline(column, outlines, tip_z):
                 blocked = True
         if blocked:
             why = f"{obj.name}: a neighbour stands where a finger must go down"

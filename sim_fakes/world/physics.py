@@ -12,7 +12,9 @@ Everything is quasi-static (no velocities, no dynamics), documented in docs/simu
   table and lie at their lowest resting orientation where they were;
 - an object resting on another and pushed until its centre is no longer over that
   object's footprint tips over the edge and falls to the table beside it, on the push's
-  side (it does not float on, and does not land inside its support).
+  side (it does not float on, and does not land inside its support);
+- an object leaning on another and pushed until it no longer touches it falls to the
+  table the same way, beside it on the push's side (it does not stand on, tilted in air).
 A ``clamped`` object (``relation``; immobilised, as for a calibration) never gives way.
 Pushed objects are not checked against each other (a pushed object may overlap its
 neighbour); pushes are small in every phase the cell runs.
@@ -22,13 +24,16 @@ import numpy as np
 
 from core.polygons import contains, convex_footprint, polygon_distance
 from core.transforms import apply, make_T
-from sim_fakes.world.mesh_builders import shape_volume
+from sim_fakes.world.mesh_builders import sample_surface, shape_volume
 from sim_fakes.world.world import SimObject, World
 
 G = 9.81
 LANDING_GAP_M = 0.002  # an object tipped off its support lands this far beside it
 LANDING_STEP_M = 0.002
 MAX_LANDING_SHIFT_M = 0.3
+LEAN_CONTACT_M = 0.003  # a leaning object this far from what it leaned on no longer leans on it
+LEAN_SAMPLES = 400
+_SAMPLES: dict[int, np.ndarray] = {}
 CLAMPED = "clamped"  # an object's relation when it is immobilised on the table (a calibration object)
 
 
@@ -92,14 +97,7 @@ def drop_if_unsupported(world: World, obj: SimObject, direction: np.ndarray | No
         return False
     obj.relation = f"fallen_from:{on}"
     if direction is not None:
-        own = convex_footprint(verts[:, :2])
-        d = np.asarray(direction, float)[:2] / np.linalg.norm(direction[:2])
-        shift = 0.0
-        while polygon_distance(own + d * shift, support) < LANDING_GAP_M and shift < MAX_LANDING_SHIFT_M:
-            shift += LANDING_STEP_M
-        T = obj.T_world_object.copy()
-        T[:2, 3] += d * shift
-        world.set_pose(obj.name, T)
+        _move_clear_of(world, obj, world.object(on), direction)
     drop_to_table(world, obj)
     return True
 
@@ -142,8 +140,46 @@ def push(world: World, obj: SimObject, direction: np.ndarray, depth_m: float, fo
         T[:3, 3] += horizontal * move
         world.set_pose(obj.name, T)
         drop_if_unsupported(world, obj, horizontal)
+    lose_lean(world, obj, horizontal)
     release_dependents(world, obj)
     return threshold
+
+
+def lose_lean(world: World, obj: SimObject, direction: np.ndarray) -> bool:
+    """An object ``leaning_on`` another that a push took off it (its surface more than ``LEAN_CONTACT_M``
+    from that object's) falls to the table, beside that object on the push's side (``direction``, world
+    xy); True when it fell. It does not stand on, tilted in the air, once what held it up is gone."""
+    kind, _, on = obj.relation.partition(":")
+    if kind != "leaning_on":
+        return False
+    support = world.object(on)
+    if support.signed_distance(apply(obj.T_world_object, _surface_samples(obj))).min() <= LEAN_CONTACT_M:
+        return False
+    obj.relation = f"fallen_from:{on}"
+    drop_to_table(world, obj)
+    _move_clear_of(world, obj, support, direction)
+    return True
+
+
+def _surface_samples(obj: SimObject) -> np.ndarray:
+    """Points on the object's surface (its own frame), drawn once per shape."""
+    key = id(obj.shape)
+    if key not in _SAMPLES:
+        _SAMPLES[key] = sample_surface(obj.shape.parts, LEAN_SAMPLES, np.random.default_rng(0))[0]
+    return _SAMPLES[key]
+
+
+def _move_clear_of(world: World, obj: SimObject, other: SimObject, direction: np.ndarray) -> None:
+    """Slide ``obj`` along ``direction`` (world xy) until its footprint is ``LANDING_GAP_M`` clear of ``other``'s."""
+    d = np.asarray(direction, float)[:2] / np.linalg.norm(direction[:2])
+    own = convex_footprint(_world_vertices(obj)[:, :2])
+    theirs = convex_footprint(_world_vertices(other)[:, :2])
+    shift = 0.0
+    while polygon_distance(own + d * shift, theirs) < LANDING_GAP_M and shift < MAX_LANDING_SHIFT_M:
+        shift += LANDING_STEP_M
+    T = obj.T_world_object.copy()
+    T[:2, 3] += d * shift
+    world.set_pose(obj.name, T)
 
 
 def _lay_down(world: World, obj: SimObject, towards: np.ndarray) -> None:

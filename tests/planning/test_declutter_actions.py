@@ -235,3 +235,17 @@ def test_a_lid_close_over_the_targets_seen_top_is_pinched_beside_it_lightly(ctx)
     rim.is_target = True
     plan, why = plan_removal(lid_, [rim], rim, ctx)
     assert plan is None or plan.detail["tip_z_m"] >= 0.2578 + 0.004 - 1e-9
+
+
+def test_no_finger_comes_down_over_the_targets_outline_below_what_covers_it(ctx):
+    """Under a lid the target's seen top is a low sliver (0.10 m here; bench seed 5: 216 mm seen of 253),
+    and a transparent lid shows no points: a finger closing across the object beside the target came
+    down inside the target's outline, 2 cm over that sliver, onto the glass lid (protective stop). The
+    target counts as high as the seen bottom of what covers it (0.15 m); the jaws close the other way."""
+    target = box("target", (0.0, 0.0), (0.08, 0.08), 0.10)
+    target.is_target = True
+    lid_ = covering(box("lid", (-0.02, 0.0), (0.05, 0.05), 0.155), bottom_m=0.15)
+    beside = box("beside", (0.07, 0.0), (0.04, 0.09), 0.17)
+    plan, why = plan_grasp(beside, [target, lid_], ctx, target)
+    assert plan is not None, why
+    assert abs(plan.detail["closing_axis_xy"][1]) > 0.95  # along y: both fingers off the target's outline

@@ -177,3 +177,33 @@ def test_a_plate_swept_near_its_faces_is_pushed_not_pressed(sim_config, tip_abov
         assert cell.ur5.safety_state() == SafetyState.NORMAL
         fallen = cell.world.object("plate")
         assert fallen.relation == "fallen_from:pedestal" and abs(fallen.world_bounds()[0][2]) < 1e-6
+
+
+def test_a_slab_pushed_off_what_it_leans_on_falls_flat_beside_it(sim_config):
+    """A board leaning on a box, swept sideways at its foot until it no longer touches the box: it falls
+    to the table beside the box (before, it slid on standing tilted in the air, leaning on nothing)."""
+    from core.transforms import make_T
+    from sim_fakes.world import SimObject, make_shape
+    from sim_fakes.world.scene import SceneBuilder
+
+    post = box_object("post", (0.06, 0.06, 0.20), (0.0, -0.10))
+    shape = make_shape("flat_box", np.random.default_rng(0), size_x=0.16, size_y=0.08, thickness=0.015)
+    lo, hi = shape.bounds()
+    builder = SceneBuilder(sim_config.simulation, sim_config.geometry.table, np.random.default_rng(0))
+    outward = np.array([1.0, 0.0, 0.0])
+    T = builder._lean_pose(post, shape, post.T_world_object[:3, 3], outward, 0.08, hi[2] - lo[2], hi[0] - lo[0])
+    board = SimObject("board", "clutter", shape, "opaque", np.ones(3), T, relation="leaning_on:post")
+    with bare_cell(sim_config, [post, board]) as cell:
+        cell.gripper.activate()
+        cell.gripper.move(0.0, 0.1, 20.0)
+        foot = board.world_bounds()
+        start = (0.09, -0.10 - 0.04 - 0.03)  # beside the board's end, on the UR5's side
+        cell.ur5.move_pose(_tip_height_pose(cell, start, 0.12))
+        cell.ur5.move_pose(_tip_height_pose(cell, start, 0.015), linear=True)
+        cell.ur5.move_pose(_tip_height_pose(cell, (0.09, 0.05), 0.015), linear=True)  # along the board's width
+        assert cell.ur5.safety_state() == SafetyState.NORMAL
+        fallen = cell.world.object("board")
+        lo, hi = fallen.world_bounds()
+        assert fallen.relation == "fallen_from:post" and abs(lo[2]) < 1e-6 and hi[2] < 0.03  # lying flat
+        assert intersection_area(_footprint(fallen), _footprint(cell.world.object("post"))) == 0.0
+        assert foot[0][1] < lo[1]  # it went the way it was pushed
