@@ -408,7 +408,7 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
             highest_tip_z = seen_level(obj)[0] - LID_BITE_M
             beside_tip_z = min(own, seen_level(obj)[0] - LID_PINCH_BITE_M)
             beside_tip_z = beside_tip_z if beside_tip_z < floor else None
-        if min(floor, own if pinch else floor) > highest_tip_z + 1e-9:
+        if (min(floor, own) if pinch else floor) > highest_tip_z + 1e-9:
             return None, (f"{obj.name}: lies on another object and shows too little of its own side above it "
                           f"({max(top - floor, 0) * 1000:.0f} mm) to grasp without the fingers reaching what is under it")
         nominal_tip_z = floor

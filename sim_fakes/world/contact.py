@@ -3,9 +3,10 @@
 Every body (links, gripper housing, fingers, camera) is a set of surface points
 (``bodies.py``). At each checked configuration the points' signed distance into
 the world's objects gives a penetration per (body, object) pair; its force is
-``stiffness x deepest penetration`` along the object's surface normal there, except for
+``stiffness x deepest penetration`` along the contact's normal, except for
 the fingers, whose pads are compliant: ``k per point x`` the summed penetration, the
-pads' own stiffness (``pads.py``), so the arm and the taxels feel the same load. A
+pads' own stiffness (``pads.py``), so the arm and the taxels feel the same load. The
+normal and the penetrations are the minimum-translation ones (``contact_normal``). A
 movable object pressed harder than its friction allows slides or tips
 (``physics.push``), so the contact carries only that force; the table and heavy
 pushes do not give way. The largest force is compared with the arm's stop force
@@ -28,9 +29,6 @@ from sim_fakes.world.world import World
 SAME_FACE_COS = 0.9  # nearest-face normals this close (about 25 deg) are one face
 ENTRY_COS = 0.2  # a body comes in through a face only when moving into it at least this steeply
 MIN_MOTION_M = 1e-5  # a body that moved less than this since the last step has no heading
-EXIT_MARCH_STEPS = 24
-EXIT_TOLERANCE_M = 2e-4
-
 
 
 @dataclass(frozen=True)
@@ -170,27 +168,7 @@ def contact_normal(obj, points: np.ndarray, depths: np.ndarray, previous: tuple[
         candidates = [n for n in candidates if n @ heading < -ENTRY_COS] or [-heading]
     best, best_along = candidates[0], None
     for n in candidates:
-        along = _exit_distances(obj, points, n, give_up_m=np.inf if best_along is None else best_along.max())
-        if along is not None and (best_along is None or along.max() < best_along.max()):
+        along = obj.exit_distances(points, n, max_m=np.inf if best_along is None else best_along.max())
+        if np.all(np.isfinite(along)) and (best_along is None or along.max() < best_along.max()):
             best, best_along = n, along
     return (best, best_along) if best_along is not None else (faces[0], depths)
-
-
-def _exit_distances(obj, points: np.ndarray, direction: np.ndarray, give_up_m: float) -> np.ndarray | None:
-    """How far (m) each of ``points`` (inside ``obj``) moves along ``direction`` until it is out: sphere
-    tracing (each step a point's distance to the nearest surface, which keeps it inside); None when one
-    needs more than ``give_up_m`` (a better direction is known) or ``EXIT_MARCH_STEPS`` steps."""
-    p, moved = points.copy(), np.zeros(len(points))
-    active = np.ones(len(points), bool)
-    for _ in range(EXIT_MARCH_STEPS):
-        inside = -obj.signed_distance(p[active])
-        out = inside <= EXIT_TOLERANCE_M
-        active[np.flatnonzero(active)[out]] = False
-        if not active.any():
-            return moved
-        step = np.maximum(inside[~out], EXIT_TOLERANCE_M)
-        p[active] += direction * step[:, None]
-        moved[active] += step
-        if moved.max() >= give_up_m:
-            return None
-    return None

@@ -125,19 +125,8 @@ def _pad_penetration(obj, points: np.ndarray, nearest_m: np.ndarray, normals: np
     depth, as does one pressing a face head-on (``HEAD_ON_COS``)."""
     out = nearest_m.copy()
     oblique = np.einsum("ij,ij->i", normals, back) < HEAD_ON_COS
-    if not oblique.any():
-        return out
-    p, moved = points[oblique].copy(), np.zeros(int(oblique.sum()))
-    open_ = np.ones(len(p), bool)
-    for _ in range(PAD_MARCH_STEPS):
-        d = -obj.signed_distance(p[open_])
-        done = d <= PAD_MARCH_TOLERANCE_M
-        open_[np.flatnonzero(open_)[done]] = False
-        if not open_.any():
-            break
-        step = np.maximum(d[~done], PAD_MARCH_TOLERANCE_M)
-        p[open_] += back[oblique][open_] * step[:, None]
-        moved[open_] += step
-    along = np.where(~open_ & (moved <= PAD_MARCH_MAX_M), moved, np.nan)
-    out[oblique] = np.where(np.isfinite(along), np.maximum(along, nearest_m[oblique]), nearest_m[oblique])
+    if oblique.any():
+        along = obj.exit_distances(points[oblique], back[oblique], max_m=PAD_MARCH_MAX_M, steps=PAD_MARCH_STEPS,
+                                   tolerance_m=PAD_MARCH_TOLERANCE_M)
+        out[oblique] = np.where(np.isfinite(along), np.maximum(along, nearest_m[oblique]), nearest_m[oblique])
     return out

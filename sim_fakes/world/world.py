@@ -51,6 +51,28 @@ class SimObject:
         sdf = [s.compute_signed_distance(query).numpy() for s in self.sdf_scenes()]
         return np.min(sdf, axis=0).astype(np.float64)
 
+    def exit_distances(self, points_world: np.ndarray, directions: np.ndarray, *, max_m: float = np.inf,
+                       steps: int = 24, tolerance_m: float = 2e-4) -> np.ndarray:
+        """How far (m) each point inside this object moves along its direction (world, unit; one for all or
+        one per point) until it is out: sphere tracing, each step the point's distance to the nearest
+        surface, which keeps it inside. NaN for a point still inside after ``steps`` steps or ``max_m``."""
+        p = np.array(points_world, float)
+        d = np.broadcast_to(np.asarray(directions, float), p.shape)
+        moved = np.zeros(len(p))
+        open_ = np.ones(len(p), bool)
+        for _ in range(steps):
+            depth = -self.signed_distance(p[open_])
+            out = depth <= tolerance_m
+            open_[np.flatnonzero(open_)[out]] = False
+            if not open_.any():
+                break
+            step = np.maximum(depth[~out], tolerance_m)
+            p[open_] += d[open_] * step[:, None]
+            moved[open_] += step
+            open_ &= moved <= max_m
+        moved[open_ | (moved > max_m)] = np.nan
+        return moved
+
     def surface_normals(self, points_world: np.ndarray) -> np.ndarray:
         """Outward unit normals (world) of the surface nearest each point, on the part nearest it."""
         local = apply(invert(self.T_world_object), points_world).astype(np.float32)
