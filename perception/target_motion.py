@@ -100,6 +100,15 @@ class Sighting:
     depth_m: np.ndarray
     mask: np.ndarray
 
+    @classmethod
+    def of(cls, target, plane, min_height_m: float, depth_m: np.ndarray, mask: np.ndarray) -> "Sighting":
+        """The target (an observation with ``points``/``pixels``) as a sighting, only its points over
+        ``min_height_m`` above ``plane`` (what the segmentation counts as an object's): a target hidden
+        under a lid and behind a slab showed 121 mask pixels at its foot, all table returns, which the
+        alignment then pulled 26 mm onto its top once the lid was lifted (a false move; truth 0.0 mm)."""
+        above = plane.height(np.asarray(target.points, float)) > min_height_m
+        return cls(np.asarray(target.points)[above], np.asarray(target.pixels)[above], depth_m, mask)
+
     def motion_to(self, now: "Sighting") -> tuple[float, float]:
         """(shift m, vacated share) from this sighting to ``now``: ``target_shift_m`` of the earlier
         points not now hidden behind something, and ``vacated_share``; NaN where either cannot judge."""

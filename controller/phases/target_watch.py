@@ -42,8 +42,8 @@ def top_view(view, config, selector, q=None) -> TopView:
             view.panda.move_joints(config.supervisor.panda_home_q)
             view.panda.move_joints(q)
     frame, _, mask, seg = observe(view, config, selector)
-    sighting = None if seg.target is None else Sighting(
-        seg.target.points, seg.target.pixels, frame.depth.astype(float) / frame.depth_scale, mask)
+    sighting = None if seg.target is None else Sighting.of(
+        seg.target, seg.plane, config.declutter.min_height_m, frame.depth.astype(float) / frame.depth_scale, mask)
     return TopView(sighting, seg, np.array(view.panda.joint_state().q, float))
 
 

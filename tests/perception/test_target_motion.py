@@ -66,3 +66,28 @@ def test_points_hidden_behind_something_moved_in_front_are_left_out():
     assert len(kept) == np.count_nonzero(pixels[:, 1] >= 15)
     still = points[pixels[:, 1] >= 15]
     assert target_shift_m(kept, still) < 0.002 and target_shift_m(points, still) > 0.0  # the hidden part pulled
+
+
+def test_a_sighting_counts_only_the_targets_points_above_the_table():
+    """A target hidden under a lid and behind a slab showed 121 mask pixels at its foot, all table returns;
+    once the lid was lifted its top showed, the alignment pulled those table points 26 mm onto it, and the
+    phase held on a move that never happened (truth 0.0 mm). Points under ``min_height_m`` are the table's."""
+    from types import SimpleNamespace
+
+    from perception.segmentation import TablePlane
+    from perception.target_motion import Sighting
+
+    plane = TablePlane(np.array([0.0, 0.0, 1.0]), 0.0, 0)
+    rng = np.random.default_rng(3)
+    foot = np.column_stack([rng.uniform(-0.03, 0.03, (121, 2)), rng.normal(-0.002, 0.001, 121)])
+    pixels = np.zeros((121, 2), int)
+    depth, mask = np.zeros((4, 4)), np.zeros((4, 4), bool)
+    hidden = Sighting.of(SimpleNamespace(points=foot, pixels=pixels), plane, 0.006, depth, mask)
+    g = np.linspace(-0.03, 0.03, 40)
+    xs, zs = np.meshgrid(g, np.linspace(0.0, 0.10, 40))
+    side = np.column_stack([xs.ravel(), np.full(xs.size, -0.03), zs.ravel()])  # its side, down to the table
+    top = np.vstack([box_points(), side])
+    uncovered = Sighting.of(SimpleNamespace(points=top, pixels=np.zeros((len(top), 2), int)), plane, 0.006, depth, mask)
+    assert len(hidden.points) == 0 and len(uncovered.points) == np.count_nonzero(top[:, 2] > 0.006)
+    assert np.isnan(target_shift_m(hidden.points, uncovered.points))  # too few to judge, not a 26 mm move
+    assert target_shift_m(foot, top) > 0.01  # the table returns alone read as a move

@@ -184,8 +184,9 @@ class _Round:
         """Compare the target's points with the last view that showed enough of them (the target should
         never move, so any earlier view is a reference), leaving out those now hidden behind something
         nearer the camera; a shift over the limit ends the phase held."""
-        previous, now = self.target_points, Sighting(seg.target.points, seg.target.pixels, depth_m, np.asarray(mask, bool))
-        if previous is None or len(seg.target.points) >= MIN_POINTS:
+        previous = self.target_points
+        now = Sighting.of(seg.target, seg.plane, self.config.declutter.min_height_m, depth_m, np.asarray(mask, bool))
+        if previous is None or len(now.points) >= MIN_POINTS:
             self.target_points = now
         if previous is None or not self.history:
             return
