@@ -108,19 +108,25 @@ class ArmContact:
                 before = previous.get(name)
                 motion = (pts[mine] - before[mine]).mean(axis=0) if before is not None and len(before) == len(pts) else None
                 normal, along = contact_normal(obj, pts[mine], -sdf[mine], () if kept is None else (kept,), motion)
+                # The load stays the nearest-surface penetration's (what the pads and the arm have always
+                # felt): read along a marched normal, a finger on a thin rim or handle read its whole
+                # thickness and protective-stopped the main job's touches. The push resolves ``along``.
                 per_point = self.pad_stiffness.get(name)
-                force = (per_point * float(along.sum()) if per_point is not None
-                         else self.params.stiffness_n_per_m * float(along.max()))
-                state.contacts.append(self._contact(name, obj, pts[k], float(along.max()), force, normal, resolve))
+                force = (per_point * float(-sdf[mine].sum()) if per_point is not None
+                         else self.params.stiffness_n_per_m * float(-sdf[k]))
+                state.contacts.append(self._contact(name, obj, pts[k], -sdf[k], force, normal, resolve,
+                                                    push_m=float(along.max())))
         if resolve:  # the next step's contact may go on along the face this one pressed; a lost contact forgets it
             self._normals = {(c.body, c.object): c.normal_world for c in state.contacts}
             self._last_points = current
         return state
 
     def _contact(self, body: str, obj, point: np.ndarray, depth: float, force: float, normal: np.ndarray,
-                 resolve: bool) -> Contact:
+                 resolve: bool, push_m: float) -> Contact:
+        """``depth``: the deepest point's nearest-surface penetration (m); ``push_m``: how far the body is in
+        along ``normal``, which a push that gives way resolves."""
         if resolve:
-            force = push(self.world, obj, -normal, depth, force, float(point[2]),
+            force = push(self.world, obj, -normal, push_m, force, float(point[2]),
                          friction=self.params.table_friction, density=self.params.object_density_kg_m3)
         return Contact(body, obj.name, float(force), float(depth), point, normal)
 
