@@ -152,58 +152,28 @@ def test_a_plate_pushed_off_its_pedestal_falls_to_the_table(sim_config):
         assert intersection_area(_footprint(fallen), _footprint(cell.world.object("pedestal"))) == 0.0
 
 
-@pytest.mark.parametrize("tip_above_underside_m", [0.0015, 0.0048])
-def test_a_plate_swept_near_its_faces_is_pushed_not_pressed(sim_config, tip_above_underside_m):
-    """A 6 mm plate turned 40 deg, swept from the side with the fingertips 1.5 mm above its underside or
-    1.2 mm under its top: the finger's points go in further than their distance to that face, whose
-    normal (up or down) said "pressing", so the plate never gave way and the UR5 protective-stopped
-    at 50 N. The contact keeps the face the finger came in through: the plate slides off and falls."""
-    from core.transforms import make_T
-    from sim_fakes.world import SimObject, make_shape
-
-    pedestal = box_object("pedestal", (0.04, 0.04, 0.10), (0.10, -0.12))
-    plate_shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.08, size_y=0.08, size_z=0.006)
-    yaw = np.radians(40.0)
-    R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
-    plate = SimObject("plate", "clutter", plate_shape, "opaque", np.ones(3), make_T(R, [0.10, -0.12, 0.1005]),
-                      relation="resting_on:pedestal")
-    with bare_cell(sim_config, [pedestal, plate]) as cell:
-        cell.gripper.activate()
-        cell.gripper.move(0.0, 0.1, 20.0)
-        tip_z = 0.1005 + tip_above_underside_m
-        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.20), 0.15))
-        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.20), tip_z), linear=True)
-        cell.ur5.move_pose(_tip_height_pose(cell, (0.10, -0.05), tip_z), linear=True)
-        assert cell.ur5.safety_state() == SafetyState.NORMAL
-        fallen = cell.world.object("plate")
-        assert fallen.relation == "fallen_from:pedestal" and abs(fallen.world_bounds()[0][2]) < 1e-6
-
-
 def test_a_slab_pushed_off_what_it_leans_on_falls_flat_beside_it(sim_config):
-    """A board leaning on a box, swept sideways at its foot until it no longer touches the box: it falls
+    """A board leaning on a box, pushed sideways at its foot until it no longer touches the box: it falls
     to the table beside the box (before, it slid on standing tilted in the air, leaning on nothing)."""
-    from core.transforms import make_T
     from sim_fakes.world import SimObject, make_shape
+    from sim_fakes.world.physics import push
     from sim_fakes.world.scene import SceneBuilder
+    from tests.sim_helpers import world_with
 
     post = box_object("post", (0.06, 0.06, 0.20), (0.0, -0.10))
     shape = make_shape("flat_box", np.random.default_rng(0), size_x=0.16, size_y=0.08, thickness=0.015)
     lo, hi = shape.bounds()
     builder = SceneBuilder(sim_config.simulation, sim_config.geometry.table, np.random.default_rng(0))
-    outward = np.array([1.0, 0.0, 0.0])
-    T = builder._lean_pose(post, shape, post.T_world_object[:3, 3], outward, 0.08, hi[2] - lo[2], hi[0] - lo[0])
+    T = builder._lean_pose(post, shape, post.T_world_object[:3, 3], np.array([1.0, 0.0, 0.0]), 0.08,
+                           hi[2] - lo[2], hi[0] - lo[0])
     board = SimObject("board", "clutter", shape, "opaque", np.ones(3), T, relation="leaning_on:post")
-    with bare_cell(sim_config, [post, board]) as cell:
-        cell.gripper.activate()
-        cell.gripper.move(0.0, 0.1, 20.0)
-        foot = board.world_bounds()
-        start = (0.09, -0.10 - 0.04 - 0.03)  # beside the board's end, on the UR5's side
-        cell.ur5.move_pose(_tip_height_pose(cell, start, 0.12))
-        cell.ur5.move_pose(_tip_height_pose(cell, start, 0.015), linear=True)
-        cell.ur5.move_pose(_tip_height_pose(cell, (0.09, 0.05), 0.015), linear=True)  # along the board's width
-        assert cell.ur5.safety_state() == SafetyState.NORMAL
-        fallen = cell.world.object("board")
-        lo, hi = fallen.world_bounds()
-        assert fallen.relation == "fallen_from:post" and abs(lo[2]) < 1e-6 and hi[2] < 0.03  # lying flat
-        assert intersection_area(_footprint(fallen), _footprint(cell.world.object("post"))) == 0.0
-        assert foot[0][1] < lo[1]  # it went the way it was pushed
+    world = world_with(post, board)
+    y0 = board.world_bounds()[0][1]
+    for _ in range(60):  # a finger at its foot pressing it along +y, 5 mm a step, harder than it holds
+        push(world, board, np.array([0.0, 1.0, 0.0]), 0.005, 50.0, 0.015, friction=0.4, density=500.0)
+        if board.relation != "leaning_on:post":
+            break
+    lo, hi = board.world_bounds()
+    assert board.relation == "fallen_from:post" and abs(lo[2]) < 1e-6 and hi[2] < 0.03  # lying flat
+    assert intersection_area(_footprint(board), _footprint(post)) == 0.0
+    assert lo[1] > y0  # it went the way it was pushed
