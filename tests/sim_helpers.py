@@ -50,3 +50,18 @@ def fingertip_z(cell) -> float:
     """Lowest point (world z, m) of the fingers at the current pose and opening."""
     g = cell.truth.gripper
     return float(min(cell.T_world_finger(f)[2, 3] - g.finger.length / 2 for f in ("left", "right")))
+
+
+def plate_on_pedestal(size_xy, thickness, yaw_rad: float = 0.0):
+    """A 4 x 4 x 10 cm pedestal at (0.10, -0.12) and a plate of ``size_xy`` x ``thickness`` (m) lying on it."""
+    from core.transforms import make_T
+    from sim_fakes.world import SimObject, make_shape
+
+    pedestal = box_object("pedestal", (0.04, 0.04, 0.10), (0.10, -0.12))
+    shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=size_xy[0], size_y=size_xy[1],
+                       size_z=thickness)
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    plate = SimObject("plate", "clutter", shape, "opaque", np.ones(3), make_T(R, [0.10, -0.12, 0.1005]),
+                      relation="resting_on:pedestal")
+    return pedestal, plate

@@ -8,7 +8,7 @@ from core.errors import SafetyStop
 from core.polygons import convex_footprint, intersection_area
 from core.transforms import apply
 from drivers.interfaces import SafetyState
-from tests.sim_helpers import bare_cell, box_object, fingertip_z, gripper_down_at
+from tests.sim_helpers import bare_cell, box_object, fingertip_z, gripper_down_at, plate_on_pedestal
 
 FREE_XY = (0.0, -0.25)
 
@@ -128,13 +128,7 @@ def test_the_panda_stops_with_a_reflex_on_contact(sim_config):
 def test_a_plate_pushed_off_its_pedestal_falls_to_the_table(sim_config):
     """A 6 mm plate lying on a pedestal, swept at mid-thickness until its centre passes the pedestal's edge:
     it falls to the table (before, a pushed object kept its height and floated beside its support)."""
-    from core.transforms import make_T
-    from sim_fakes.world import SimObject, make_shape
-
-    pedestal = box_object("pedestal", (0.04, 0.04, 0.10), (0.10, -0.12))
-    plate_shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.08, size_y=0.08, size_z=0.006)
-    plate = SimObject("plate", "clutter", plate_shape, "opaque", np.ones(3), make_T(np.eye(3), [0.10, -0.12, 0.1005]),
-                      relation="resting_on:pedestal")
+    pedestal, plate = plate_on_pedestal((0.08, 0.08), 0.006)
     with bare_cell(sim_config, [pedestal, plate]) as cell:
         cell.gripper.activate()
         cell.gripper.move(0.0, 0.1, 20.0)

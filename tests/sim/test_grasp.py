@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from drivers.interfaces import ObjectDetection
-from tests.sim_helpers import bare_cell, box_object, gripper_down_at
+from tests.sim_helpers import bare_cell, box_object, gripper_down_at, plate_on_pedestal
 
 BOX_M = 0.040
 
@@ -79,14 +79,9 @@ def test_a_thin_lid_pinched_by_its_edge_is_held_and_lifted_off_its_support(sim_c
     plate's top or bottom face than its edge, and their depth, read to that face, never built the set
     force, so the jaws slid over the edge (they closed to 0 mm). Pressed along the pad's normal, the edge
     is held; lifted, the plate no longer rests on the pedestal, and does not fall when that is moved."""
-    from core.transforms import make_T
-    from sim_fakes.world import SimObject, make_shape
     from sim_fakes.world.physics import release_dependents
 
-    pedestal = box_object("pedestal", (0.04, 0.04, 0.10), (0.10, -0.12))
-    shape = make_shape("box", np.random.default_rng(0), scale_range=None, size_x=0.08, size_y=0.06, size_z=0.004)
-    plate = SimObject("plate", "clutter", shape, "opaque", np.ones(3), make_T(np.eye(3), [0.10, -0.12, 0.1005]),
-                      relation="resting_on:pedestal")
+    pedestal, plate = plate_on_pedestal((0.08, 0.06), 0.004)
     with bare_cell(sim_config, [pedestal, plate]) as cell:
         cell.gripper.activate()
         cell.gripper.move(0.09, 0.1, 20.0)
