@@ -35,6 +35,11 @@ from planning.kinematics import RobotModel
 
 log = logging.getLogger("panda_bridge")
 
+# The state loop keeps its grid through stalls up to this long (s), publishing the periods it
+# missed back to back, so the rate holds on a loaded host; a longer stall starts a new grid
+# rather than a burst of stale-timed states.
+CATCH_UP_S = 0.05
+
 
 @dataclass(frozen=True)
 class BridgeOptions:
@@ -126,7 +131,7 @@ class PandaBridge:
             self._publish_once()
             next_t += period
             delay = next_t - time.monotonic()
-            if delay < -period:  # fell behind (a stall): restart the grid rather than burst
+            if delay < -CATCH_UP_S:  # a long stall: restart the grid rather than burst
                 next_t, delay = time.monotonic(), 0.0
             stop.wait(max(0.0, delay))
 

@@ -192,9 +192,17 @@ class UR5RTDEArm(Arm):
         return JointState(state.t_ns, state.q, state.dq)
 
     def _arm_watchdog(self) -> None:
-        """The controller stops the program when the polls (which kick it) stall."""
-        if not self.link.call(self.link.ctrl.setWatchdog, self.config.watchdog_min_frequency_hz):
+        """The controller stops the program when the polls (which kick it) stall. The receive
+        stream lags the control interface by a tick or more, so a script the watchdog stopped
+        just before ``_ready()`` looked is found here: re-uploaded once, then armed again."""
+        if self.link.call(self.link.ctrl.setWatchdog, self.config.watchdog_min_frequency_hz):
+            return
+        try:
             self.link.explain_refusal("setWatchdog()")
+        except ScriptStopped:
+            self._ready()
+            if not self.link.call(self.link.ctrl.setWatchdog, self.config.watchdog_min_frequency_hz):
+                self.link.explain_refusal("setWatchdog()")
 
     def _await(self, stops: int, arrived, timeout_s: float, what: str) -> URState:
         """Poll until ``arrived`` and at rest; on timeout stop the arm and raise DeviceTimeout;

@@ -43,14 +43,15 @@ def _nudged(q, joint=0, by=0.2):
 
 def test_state_streams_at_the_configured_rate_with_every_field(panda, sim_config):
     first = panda.state()
-    last = panda.wait_for_state(lambda s: s.seq >= first.seq + 60, timeout_s=5.0)
+    # Over a second: a few-ms stall of a loaded host is a small share of it.
+    last = panda.wait_for_state(lambda s: s.seq >= first.seq + 200, timeout_s=5.0)
     rate = (last.seq - first.seq) / ((last.t_ns - first.t_ns) / 1e9)
     assert rate >= 100 and rate == pytest.approx(sim_config.panda.state_rate_hz, rel=0.1)
     np.testing.assert_allclose(last.T_base_flange, load_panda().fk(last.q), atol=1e-9)
     assert last.q.shape == last.dq.shape == (7,) and last.wrench_ext.shape == (6,)
     assert last.mode_name == "idle" and last.errors == 0 and panda.safety_state() is SafetyState.NORMAL
     np.testing.assert_array_equal(panda.joint_state().q, panda.state().q)
-    assert panda.health().ok and panda.health().counters["states"] > 60
+    assert panda.health().ok and panda.health().counters["states"] > 200
 
 
 def test_move_joints_reaches_the_target(panda):

@@ -1,5 +1,6 @@
 """Real ur_rtde against the fake controller process: connect, moves, servo streaming."""
 
+import dataclasses
 import time
 
 import numpy as np
@@ -7,6 +8,7 @@ import pytest
 
 from core.errors import DeviceTimeout, SafetyStop
 from core.transforms import make_T
+from drivers.ur5.codes import RuntimeState
 from tests.ur5_support import connected_arm, fake_controller, stream_until, ur5_config
 
 HOST = "127.0.0.2"
@@ -98,3 +100,23 @@ def test_idle_watchdog_stop_is_reuploaded_before_the_next_move(arm, fake):
     uploads = arm.counters["script_uploads"]
     arm.move_joints(arm.joint_state().q + 0.01, speed_scale=1.0, timeout_s=5.0)
     assert arm.counters["script_uploads"] == uploads + 1
+
+
+def test_a_watchdog_stop_the_receive_stream_has_not_shown_yet_is_reuploaded(arm, fake, monkeypatch):
+    # CI (loaded host): the fake had stopped the program, the receive stream still said running,
+    # so the move skipped the re-upload and its setWatchdog() was refused.
+    stream = arm.servo_stream()
+    stream.finish()
+    fake.wait_for(lambda s: s["runtime_state"] == 1, 2.0, "the watchdog stopping the idle program")
+    target = arm.joint_state().q + 0.01
+    read, stale = arm.link.read, [True]
+
+    def lagging_read():
+        state = read()
+        if stale.pop() if stale else False:  # the first reading still shows the program running
+            return dataclasses.replace(state, runtime_state=RuntimeState.PLAYING)
+        return state
+    monkeypatch.setattr(arm.link, "read", lagging_read)
+    uploads = arm.counters["script_uploads"]
+    arm.move_joints(target, speed_scale=1.0, timeout_s=5.0)
+    assert not stale and arm.counters["script_uploads"] == uploads + 1
