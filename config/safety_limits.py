@@ -63,6 +63,7 @@ class SafetyLimits:
     tool_boxes: tuple[BoxSpec, ...] = ()
     obstacles: tuple[BoxSpec, ...] = ()
     max_guarded_travel_m: float | None = None
+    force_guard_n: float | None = None  # guarded moves stop on this rise of the arm's force reading (N)
     ur_model: str = "ur5"  # the UR arm's model (config/ur_models.py) when robot is "ur5"
 
     def __post_init__(self):
@@ -135,7 +136,8 @@ def ur5_safety_limits(config: CellConfig) -> SafetyLimits:
                         lim.q_max, lim.dq_max, ur5.max_tcp_speed_m_s, 1.0 / ur5.rtde_frequency_hz,
                         max_contact_force_n=ur5.max_contact_force_n, ddq_max=lim.ddq_max, dddq_max=lim.dddq_max,
                         tool_boxes=_ur5_tool_boxes(config), obstacles=floor_and_obstacles(config, ur5.workspace),
-                        max_guarded_travel_m=ur5.max_guarded_travel_m, ur_model=ur5.model)
+                        max_guarded_travel_m=ur5.max_guarded_travel_m, force_guard_n=ur5.force_guard_n,
+                        ur_model=ur5.model)
 
 
 def panda_safety_limits(config: CellConfig) -> SafetyLimits:

@@ -107,6 +107,11 @@ class UR5Config(Section):
     workspace: Box
     max_tcp_speed_m_s: PositiveFloat = 0.25
     max_contact_force_n: PositiveFloat = 15.0
+    # A guarded move stops when the controller's TCP force estimate rises this much (N) over its
+    # reading at the move's start, for FORCE_GUARD_CYCLES cycles in a row: a bare finger or the
+    # arm's body pressing something, which no taxel feels, ends the move before the controller's
+    # protective stop (CB3: 50 N at the lowest) holds the cell. Over the estimate's noise.
+    force_guard_n: PositiveFloat = 15.0
     T_tool0_gripper: Pose = Pose(xyz=[0.0, 0.0, 0.0])
     # Added with the RTDE driver (drivers/ur5/rtde.py, docs/ur5.md); defaults fit the seed cell.
     # servoJ lookahead (s, UR range 0.03-0.2: the arm lags the stream by about this) and gain (100-2000).
@@ -378,6 +383,10 @@ class ContactModel(Section):
     pad_friction: Annotated[float, Field(gt=0)] = 0.8  # silicone pad on object
     object_density_kg_m3: PositiveFloat = 1000.0  # of each part's solid volume (filled containers: water)
     check_step_rad: PositiveFloat = 0.01  # blocking moves are contact-checked at this joint step
+    # The UR's TCP force estimate (actual_TCP_force) as the simulated controllers report it: per-axis
+    # noise (N, std) and a fixed offset of this size (N) in a seeded direction (a payload error).
+    ur5_force_noise_n: Annotated[float, Field(ge=0)] = 2.0
+    ur5_force_offset_n: Annotated[float, Field(ge=0)] = 5.0
 
 
 class TaxelModel(Section):

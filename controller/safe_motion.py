@@ -10,7 +10,10 @@ kept per stream (``check_cost``) for the loop benchmark.
 ``guarded_move`` checks the whole straight line up front (every 1 mm waypoint: tool points
 in the box, body clear), the speed, the travel and the force cap; while it runs, a
 predicate that raises (a tactile stream gone stale) or a measured force over the cap stops
-the arm in the same cycle, before the next setpoint. It runs on the arm's own guarded move
+the arm in the same cycle, before the next setpoint. The arm's own force reading (the UR's
+TCP force estimate) guards what no taxel feels: risen ``force_guard_n`` over its first
+reading for ``FORCE_GUARD_CYCLES`` cycles in a row, it ends the move like a contact, with
+``reason`` "force" (``ForceGuard``). It runs on the arm's own guarded move
 (the UR5 driver's, which follows the same planned line) or, for arms without one, as a
 checked servo stream along the line (``pace(step)`` sets the rate; none for simulated arms).
 """
@@ -25,6 +28,34 @@ from drivers.interfaces import JointState
 from drivers.ur5 import GuardedMoveResult, ServoStep, plan_line
 
 GUARDED_STEP_M = 0.001  # waypoint spacing of a guarded line (the UR5 driver plans the same)
+# Readings in a row over the guard: one noisy sample of the estimate does not end a touch.
+FORCE_GUARD_CYCLES = 2
+
+
+class ForceGuard:
+    """Watches the arm's external force reading (N, base frame) during one guarded move.
+
+    The first reading is the baseline (the estimate's offset, a payload error); ``tripped``
+    once the reading has stood over ``limit_n`` from it for FORCE_GUARD_CYCLES cycles."""
+
+    def __init__(self, read, limit_n: float):
+        self.read, self.limit_n = read, float(limit_n)
+        self.baseline: np.ndarray | None = None
+        self.over, self.tripped, self.peak_n = 0, False, 0.0
+
+    def __call__(self) -> bool:
+        force = self.read()
+        if force is None:
+            return False
+        force = np.asarray(force, float)
+        if self.baseline is None:
+            self.baseline = force
+            return False
+        rise = float(np.linalg.norm(force - self.baseline))
+        self.peak_n = max(self.peak_n, rise)
+        self.over = self.over + 1 if rise > self.limit_n else 0
+        self.tripped = self.tripped or self.over >= FORCE_GUARD_CYCLES
+        return self.tripped
 
 
 @dataclass
@@ -100,12 +131,16 @@ def guarded_move(arm, direction_base, predicate, *, speed_m_s: float, max_travel
     arm.check_touch(speed_m_s=speed_m_s, max_force_n=cap if cap is not None else 0.0, max_travel_m=max_travel_m)
     q0 = arm.arm.joint_state().q
     path = checked_line(arm, q0, direction_base, max_travel_m)
+    limit = arm.limits.force_guard_n
+    force_guard = ForceGuard(arm.arm.external_force, limit) if limit is not None else None
 
     def guard(state):
         try:
             hit = predicate(state)
             if contact_force is not None:
                 arm.check_contact_force(float(contact_force()), cap)
+            if not hit and force_guard is not None and force_guard():
+                return True
             return hit
         except BaseException:
             arm.stop()  # before the next setpoint: straight to the controller
@@ -113,8 +148,12 @@ def guarded_move(arm, direction_base, predicate, *, speed_m_s: float, max_travel
 
     inner = getattr(arm.arm, "guarded_move", None)
     if inner is not None:
-        return inner(direction_base, guard, speed_m_s=speed_m_s, max_travel_m=max_travel_m, pace=pace)
-    return _servo_line(arm, path, guard, speed_m_s, max_travel_m, pace)
+        result = inner(direction_base, guard, speed_m_s=speed_m_s, max_travel_m=max_travel_m, pace=pace)
+    else:
+        result = _servo_line(arm, path, guard, speed_m_s, max_travel_m, pace)
+    if force_guard is not None and force_guard.tripped:
+        result.reason = "force"
+    return result
 
 
 def _servo_line(arm, path: np.ndarray, guard, speed_m_s: float, max_travel_m: float, pace) -> GuardedMoveResult:

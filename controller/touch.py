@@ -32,6 +32,9 @@ class TouchResult:
     # object that slides or tips away carries less force at the deepest point than at first contact.
     peak_frames: dict = field(default_factory=dict)
     T_base_tool_at_peak: np.ndarray | None = None
+    # Stopped by the arm's force guard with no taxel at tau_f: something pressed a bare part of the
+    # finger or the arm (where, the taxels cannot say); the travel before it was still felt free.
+    blocked: bool = False
 
 
 class TactilePredicate:
@@ -89,7 +92,8 @@ def guarded_touch(arm: SafeArm, sensors: list[TactileSensor], T_base_tool_start:
                               max_force_n=max_force_n, contact_force=predicate.force_n, pace=pace)
     T_peak = None if predicate.peak_q is None else arm.model.fk(predicate.peak_q)
     if predicate.contact_at is None:
-        return TouchResult(False, result.travel_m, None, predicate.frames, result.cycles, predicate.peak_frames, T_peak)
+        return TouchResult(False, result.travel_m, None, predicate.frames, result.cycles, predicate.peak_frames, T_peak,
+                           blocked=result.reason == "force")
     return TouchResult(True, result.travel_m, arm.tool_pose().T_base_tool, predicate.frames, result.cycles,
                        predicate.peak_frames, T_peak)
 

@@ -148,6 +148,11 @@ class Arm(Device):
     @abstractmethod
     def safety_state(self) -> SafetyState: ...
 
+    def external_force(self) -> np.ndarray | None:
+        """The external force on the tool the arm measures (N, base frame; a controller's estimate,
+        offset included), or None where the arm has no such reading."""
+        return None
+
 
 # --- gripper ------------------------------------------------------------------------
 

@@ -83,6 +83,9 @@ class Step:
     linear: bool = False
     width_m: float = 0.0
     force_n: float | None = None  # gripper steps: the grip force (N); None: the executor's default
+    # A linear move into what the view may not show all of (descents, the sweep): the executor runs
+    # it guarded by the arm's force reading, so an unseen obstacle ends it before a protective stop.
+    guarded: bool = False
 
 
 @dataclass
@@ -461,7 +464,8 @@ def plan_grasp(obj, others, ctx: ActionContext, target=None) -> tuple[ActionPlan
         shallow = lying is not None and lying[1] and seen_level(obj)[0] - tip_z < LID_GRIP_M - 1e-9
         force = cfg.pinch_force_n if shallow else cfg.grasp_force_n
         steps = [Step("gripper", "open", width_m=open_w), Step("move", "pre-grasp", T_pre),
-                 Step("move", "descend", T_grasp, linear=True), Step("gripper", "close", width_m=0.0, force_n=force),
+                 Step("move", "descend", T_grasp, linear=True, guarded=True),
+                 Step("gripper", "close", width_m=0.0, force_n=force),
                  Step("move", "lift", T_lift, linear=True), Step("move", "carry", T_drop),
                  Step("gripper", "release", width_m=open_w)]
         return ActionPlan("grasp", obj.name, steps, {"width_m": width, "open_m": open_w,
@@ -542,7 +546,8 @@ def plan_push(obj, others, target, ctx: ActionContext) -> tuple[ActionPlan | Non
             why = f"{obj.name}: push {why_not}"
             continue
         steps = [Step("gripper", "close", width_m=0.0), Step("move", "above start", T_above),
-                 Step("move", "descend", T_start, linear=True), Step("move", "sweep", T_end, linear=True),
+                 Step("move", "descend", T_start, linear=True, guarded=True),
+                 Step("move", "sweep", T_end, linear=True, guarded=True),
                  Step("move", "retract", T_retract, linear=True)]
         return ActionPlan("push", obj.name, steps, {"direction_xy": d.tolist(), "distance_m": distance,
                                                     "tip_z_m": tip_z}), ""

@@ -78,9 +78,11 @@ class SimulatedCell(SimulatedWorld):
         self._started: list[str] = []  # what start() opened, closed in reverse
 
     def _fake_ur(self, q0=None) -> FakeURProcess:
+        contact = self.config.simulation.contact
         return FakeURProcess(self.ur_host, lifetime_s=CHILD_LIFETIME_S, model=self.config.ur5.model,
                              external_contact=True, time_scale=self.time_scale, q0=q0,
-                             pstop_force_n=self.config.simulation.contact.ur5_protective_stop_force_n)
+                             pstop_force_n=contact.ur5_protective_stop_force_n,
+                             force_error=(contact.ur5_force_noise_n, contact.ur5_force_offset_n, self.seed * 13 + 1))
 
     def _bridge(self, endpoint: str | None = None, key_prefix: str | None = None, q0=None) -> SimBridgeProcess:
         extra = ("--time-scale", str(self.time_scale))

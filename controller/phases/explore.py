@@ -69,6 +69,7 @@ class Step:
     new_points: int
     contacted: bool | None = None
     purpose: str = "explore"  # or "pose": an active_pose touch after the budget, to tell hypotheses apart
+    blocked: bool = False  # a touch the arm's force guard ended before any taxel felt it
 
 
 @dataclass
@@ -168,7 +169,7 @@ class _Actions:
                 result.refused_views += 1
                 return False
             result.cloud.add(points, "camera", step)
-            contacted, new = None, len(points)
+            contacted, blocked, new = None, False, len(points)
         else:
             try:
                 outcome = execute_touch(self.dev, result.touches[choice.index], grid, self.opening, result.region)
@@ -179,9 +180,9 @@ class _Actions:
             for c in outcome.contacts:
                 result.cloud.add(c.points, "touch", step, normals=-c.normals)  # surface normals face the finger
                 new += len(c)
-            contacted = outcome.contacted
+            contacted, blocked = outcome.contacted, outcome.blocked
         result.steps.append(Step(choice.kind, choice.index, choice.gain, choice.net, decision_s,
-                                 grid.total_entropy(), new, contacted, purpose))
+                                 grid.total_entropy(), new, contacted, purpose, blocked))
         if self.on_step is not None:
             self.on_step(result, choice)
         return True
@@ -282,6 +283,7 @@ class ExplorePhase:
         ctx.record.write_json(self.name, "steps.json", [vars(s) for s in result.steps])
         return {"points": len(cloud), "views": sum(s.kind == "view" for s in result.steps),
                 "touches": sum(s.kind == "touch" for s in result.steps), "stopped": result.stopped,
+                "blocked_touches": sum(s.blocked for s in result.steps),
                 "refused": {"views": result.refused_views, "touches": result.refused_touches},
                 "transparent": transparent, "region_lo": target.region_lo, "region_hi": target.region_hi,
                 **({"target_moved": True, "reason": moved} if moved else {})}

@@ -112,6 +112,7 @@ class TouchOutcome:
     contacts: list[Contacts]
     fast_m: float  # travel at speed through cells known free
     guarded_m: float  # travel of the guarded part
+    blocked: bool = False  # the force guard ended it before any taxel felt the contact
 
 
 def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m: float, region=None, *,
@@ -148,7 +149,9 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
                            max_sample_age_s=stale_after_s(cfg.tactile), press_m=press_m)
     contacts = _contacts(dev, result, opening_m) if result.contacted else []
     _retract(dev, tool(T_start), touch.q_above)
-    swept = fast + (result.travel_m - grid.voxel if result.contacted else result.travel_m)
+    # A contact's own cell and, after a force stop, the cell ahead of the pads stay unknown: what
+    # stopped the arm may lie just beyond the pads (a bare finger end) or anywhere on the arm.
+    swept = fast + (result.travel_m - grid.voxel if result.contacted or result.blocked else result.travel_m)
     touch_model = LogOdds(ex.log_odds_touch_free, ex.log_odds_touch_occupied)
     grid.integrate(touch.pad_points, np.tile(touch.direction, (len(touch.pad_points), 1)), max(swept, 0.0), False,
                    model=touch_model)
@@ -156,7 +159,7 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
         grid.mark_occupied(c.points, ex.log_odds_touch_occupied)
         if region is not None:
             region.mark_target(c.points)
-    return TouchOutcome(result.contacted, contacts, fast, result.travel_m)
+    return TouchOutcome(result.contacted, contacts, fast, result.travel_m, result.blocked)
 
 
 def _retract(dev: ExplorationDevices, T_base_tool_start: np.ndarray, q_above: np.ndarray) -> None:

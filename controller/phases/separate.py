@@ -92,7 +92,7 @@ class SeparatingTouchesPhase:
             except TouchRefused:  # SafeArm refused the way there: the next best candidate
                 continue
             done.append(({"index": int(index), "disagreement_m": round(float(scores[index]), 5),
-                          "contacted": bool(outcome.contacted),
+                          "contacted": bool(outcome.contacted), "blocked": bool(outcome.blocked),
                           "new_points": sum(len(c) for c in outcome.contacts)}, outcome))
         return done, watch(f"{self.name}'s touches") if done else ""
 

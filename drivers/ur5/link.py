@@ -25,8 +25,8 @@ from drivers.ur5.codes import OPERATOR_HINT, RuntimeState, SafetyMode, mode_name
 from drivers.ur5.deadline import call_with_deadline, probe_controller
 
 # What the supervisor reads each cycle; fewer variables = smaller packages to parse.
-RECEIVE_VARIABLES = ["timestamp", "actual_q", "actual_qd", "target_q", "actual_TCP_pose", "robot_mode",
-                     "safety_mode", "runtime_state", "robot_status_bits", "safety_status_bits"]
+RECEIVE_VARIABLES = ["timestamp", "actual_q", "actual_qd", "target_q", "actual_TCP_pose", "actual_TCP_force",
+                     "robot_mode", "safety_mode", "runtime_state", "robot_status_bits", "safety_status_bits"]
 FLAG_UPLOAD_SCRIPT, FLAG_DISABLE_REMOTE_CONTROL_CHECK = 1, 128
 _ABANDONED: list = []  # interfaces whose threads may still block: never destroyed, never joined
 
@@ -61,6 +61,9 @@ class URState:
     robot_mode: int
     safety_mode: int
     runtime_state: int
+    # actual_TCP_force's force part (N, base frame): the controller's estimate of the external
+    # force on the tool (a CB3 estimates it from motor currents: an offset of several N).
+    tcp_force: np.ndarray | None = None
 
     @property
     def safety(self) -> SafetyState:
@@ -150,7 +153,7 @@ class Link:
         now = time.monotonic_ns()
         state = URState(now, r.getTimestamp(), np.array(r.getActualQ()), np.array(r.getActualQd()),
                         np.array(r.getTargetQ()), tuple(r.getActualTCPPose()), r.getRobotMode(),
-                        r.getSafetyMode(), r.getRuntimeState())
+                        r.getSafetyMode(), r.getRuntimeState(), np.array(r.getActualTCPForce()[:3], float))
         self.liveness.observe(state.controller_time_s, now)
         return state
 

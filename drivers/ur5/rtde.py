@@ -129,6 +129,9 @@ class UR5RTDEArm(Arm):
         s = self._state()
         return ToolPose(s.t_ns, self.model.fk(s.q))  # the cell's kinematics: the same frames as planning
 
+    def external_force(self) -> np.ndarray:
+        return self._state().tcp_force
+
     def safety_state(self) -> SafetyState:
         if not self.connected or self.link is None:
             return SafetyState.DISCONNECTED

@@ -394,6 +394,11 @@ def main(argv: list[str] | None = None) -> int:
                    help="the contact force comes from the fault port's `force` (a world in another process)")
     p.add_argument("--pstop-force-n", type=float, default=None,
                    help="with --external-contact: the force limit of a protective stop (N, default 50)")
+    p.add_argument("--force-noise-n", type=float, default=0.0,
+                   help="actual_TCP_force: per-axis noise of the force estimate (N, std; default 0)")
+    p.add_argument("--force-offset-n", type=float, default=0.0,
+                   help="actual_TCP_force: a fixed offset of this size (N) in a seeded direction (default 0)")
+    p.add_argument("--force-seed", type=int, default=0, help="seed of the force estimate's error")
     p.add_argument("--q0", type=float, nargs=6, default=None, metavar="RAD",
                    help="joint positions at start (rad; default: the home posture), e.g. after a restart")
     p.add_argument("--time-scale", type=float, default=1.0,
@@ -410,6 +415,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.external_contact and args.pstop_force_n is not None:
         contact["protective_stop_force_n"] = args.pstop_force_n
     start = {"q0": args.q0} if args.q0 is not None else {}
+    if args.force_noise_n or args.force_offset_n:
+        from sim_fakes.world.force_reading import TCPForceError
+        start["force_error"] = TCPForceError(args.force_noise_n, args.force_offset_n, args.force_seed)
     ctrl = FakeURController(model=args.model, pstop_unlock_delay_s=args.pstop_unlock_delay_s,
                             time_scale=args.time_scale, **start, **contact)
     ctrl.remote_control = not args.local_mode

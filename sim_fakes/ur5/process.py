@@ -27,7 +27,8 @@ class FakeURProcess:
     def __init__(self, host: str, *, lifetime_s: float = 120.0, pstop_unlock_delay_s: float = 0.2,
                  mute: bool = False, rt_priority: int = 0, fault_port: int = FAULT_PORT, model: str = "ur5e",
                  local_mode: bool = False, world_seed: int | None = None, external_contact: bool = False,
-                 pstop_force_n: float | None = None, time_scale: float = 1.0, q0=None):
+                 pstop_force_n: float | None = None, time_scale: float = 1.0, q0=None,
+                 force_error: tuple[float, float, int] | None = None):
         self.host, self.fault_port = host, fault_port
         self.args = ["--host", host, "--model", model, "--fault-port", str(fault_port), "--lifetime-s", str(lifetime_s),
                      "--pstop-unlock-delay-s", str(pstop_unlock_delay_s), "--exit-with-parent"]
@@ -45,6 +46,10 @@ class FakeURProcess:
                 self.args += ["--pstop-force-n", str(pstop_force_n)]
         if time_scale != 1.0:
             self.args += ["--time-scale", str(time_scale)]
+        if force_error is not None:  # (noise N, offset N, seed) of actual_TCP_force
+            noise, offset, seed = force_error
+            self.args += ["--force-noise-n", repr(float(noise)), "--force-offset-n", repr(float(offset)),
+                          "--force-seed", str(int(seed))]
         if q0 is not None:  # a restarted controller: the arm is where it stopped
             self.args += ["--q0", *(repr(float(v)) for v in q0)]
         self.proc: subprocess.Popen | None = None

@@ -36,7 +36,7 @@ class FakeURController:
 
     def __init__(self, q0=UR5_HOME, *, model: str = "ur5e", pstop_unlock_delay_s: float = 5.0, contact=None,
                  protective_stop_force_n: float = 50.0, contact_every: int = 5, time_scale: float = 1.0,
-                 external_contact: bool = False):
+                 external_contact: bool = False, force_error=None):
         """``model`` (config/ur_models.py) sets the tick (its RTDE rate), versions and kinematics.
         ``contact(q)`` (optional) returns the contact force on the arm (N, base frame) at ``q``,
         judged every ``contact_every`` ticks: above ``protective_stop_force_n`` it protective-stops,
@@ -44,7 +44,9 @@ class FakeURController:
         ``external_contact``: the force is set from outside (``external_force``, N, base frame; the
         fault port's ``force``) and judged every tick: the world is mirrored in another process.
         ``time_scale`` (> 0): simulated robot seconds per wall second; the arm moves that much
-        per tick while the RTDE stream keeps the model's wall-clock rate."""
+        per tick while the RTDE stream keeps the model's wall-clock rate. ``force_error``
+        (``sim_fakes.world.force_reading.TCPForceError``): what ``actual_TCP_force`` reports on top
+        of the contact force (the estimate's noise and offset); None: the force itself."""
         if not 0 < time_scale <= 50:
             raise ValueError(f"time_scale={time_scale}: give a factor in (0, 50]")
         self.time_scale = float(time_scale)
@@ -55,6 +57,7 @@ class FakeURController:
             contact, contact_every = (lambda q: self.external_force), 1
         self.contact, self.pstop_force_n, self.contact_every = contact, float(protective_stop_force_n), contact_every
         self.tcp_force = np.zeros(3)
+        self.force_error = force_error
         self.model = load_ur5(model=model)
         self.remote_control = True  # the pendant's Remote/Local mode (dashboard `is in remote control`)
         self.motion = UR5Motion(self.model, q0, self.dt * self.time_scale)
@@ -86,6 +89,10 @@ class FakeURController:
             self._judge_contact()
         if self.script is not None:
             self.script.after_motion()
+
+    def reported_tcp_force(self) -> np.ndarray:
+        """``actual_TCP_force``'s force part (N, base frame): the contact force as the controller estimates it."""
+        return self.tcp_force if self.force_error is None else self.force_error.apply(self.tcp_force)
 
     def _judge_contact(self) -> None:
         before = float(np.linalg.norm(self.tcp_force))
@@ -253,7 +260,7 @@ OUTPUTS = {
     "actual_TCP_pose": lambda c: T_to_rotvec(c.model.fk(c.motion.q)).tolist(),
     "target_TCP_pose": lambda c: T_to_rotvec(c.model.fk(c.motion.target_q)).tolist(),
     "actual_TCP_speed": _tcp_speed,
-    "actual_TCP_force": lambda c: (*c.tcp_force.tolist(), 0.0, 0.0, 0.0),
+    "actual_TCP_force": lambda c: (*c.reported_tcp_force().tolist(), 0.0, 0.0, 0.0),
     "target_TCP_speed": _tcp_speed,
     "robot_mode": lambda c: c.robot_mode,
     "safety_mode": lambda c: c.safety_mode,

@@ -33,6 +33,7 @@ from planning.lines import follow_line, line_poses
 from planning.trajectories import MotionLimits, plan_joint_trajectory
 from sim_fakes.world.clock import SimClock
 from sim_fakes.world.contact import ArmContact, ContactState
+from sim_fakes.world.force_reading import TCPForceError
 
 LINE_STEP_M = 0.003  # a linear move is checked every 3 mm of tool travel
 LINE_SPEED_M_S = 0.25  # tool speed of a linear move at speed_scale 1
@@ -56,10 +57,25 @@ class SimArm(Arm):
         self.after_step: list = []  # callbacks after every model step (a grasped object follows the gripper)
         self.stop_reason = ""
         self._noise = (0.0, 0.0, 0)  # (position sigma per axis m, rotation-angle sigma rad, seed)
+        self._force_error: TCPForceError | None = None  # set for arms that report a force estimate
 
     def report_noise(self, position_m: float, rotation_rad: float, seed: int) -> None:
         """Reported poses are off by N(0, position_m) per axis and a rotation of N(0, rotation_rad) (rad) about a random axis."""
         self._noise = (float(position_m), float(rotation_rad), int(seed))
+
+    def report_force(self, error: TCPForceError) -> None:
+        """Report the contact force on the arm (``external_force``) with ``error`` on it, as a UR's
+        TCP force estimate; arms without it report none."""
+        self._force_error = error
+
+    def external_force(self) -> np.ndarray | None:
+        """The summed contact force on the arm at its last step (N, base frame), with the reading's error."""
+        if self._force_error is None:
+            return None
+        force = np.zeros(3)
+        if self.contact is not None:
+            force = self.contact.T_world_base[:3, :3].T @ self.last_contact.force_world
+        return self._force_error.apply(force)
 
     def attach_contact(self, contact: ArmContact, stop_force_n: float, stop_name: str, check_step_rad: float) -> None:
         """Check the world on every step; contact above ``stop_force_n`` (N) stops the arm (``stop_name``)."""

@@ -20,6 +20,7 @@ from sim_fakes.world.camera import SimCamera
 from sim_fakes.world.clock import SimClock
 from sim_fakes.world.contact import ArmContact
 from sim_fakes.world.fingers import SimTactileSensor
+from sim_fakes.world.force_reading import TCPForceError
 from sim_fakes.world.gripper import SimGripper
 from sim_fakes.world.scene import generate_scene
 from sim_fakes.world.truth import true_geometry
@@ -71,6 +72,7 @@ class SimCell:
         ur5 = ArmContact(self.world, self.ur5.model, t.T_world_ur5_base, link_bodies("ur5.urdf", "base"),
                          self._ur5_tool_bodies, c, ignore=self.gripper.ignored_objects)
         self.ur5.attach_contact(ur5, c.ur5_protective_stop_force_n, "protective stop", c.check_step_rad)
+        self.ur5.report_force(TCPForceError.from_config(c, seed=self.seed * 13 + 1))
         self.ur5.after_step.append(self.gripper.follow)
         panda_tool = [camera_body(t.T_flange_camera)]
         panda = ArmContact(self.world, self.panda.model, t.T_world_panda_base, link_bodies("panda.urdf", "panda_link0"),

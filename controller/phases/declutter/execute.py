@@ -6,7 +6,11 @@ closes. A grasp counts as held only when the jaws stop on something while closin
 (``CONTACT_CLOSING``); otherwise the jaws open again and the arm withdraws, and
 the next top view decides what to do. Jaws that stop wider than the object's seen
 width (plus ``JAW_WIDTH_TOLERANCE_M``) squeeze something else: they open at once and
-the arm withdraws straight up. Nothing here moves an object itself.
+the arm withdraws straight up. Descents and sweeps (``Step.guarded``) run as guarded
+moves on the arm's force reading (``SafeArm.guarded_move``): a finger meeting what the
+view did not show ends the step there (``blocked``), the arm withdraws and the next
+top view decides, where the controller's protective stop would have held the cell.
+Nothing here moves an object itself.
 """
 
 import time
@@ -15,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.phases.declutter.devices import DeclutterDevices
-from core.transforms import invert
+from core.transforms import invert, rotation_angle
 from drivers.interfaces import ObjectDetection
 from planning.declutter_actions import ActionPlan
 
@@ -44,18 +48,47 @@ class ActionRecord:
     note: str = ""
     detail: dict = field(default_factory=dict)
     target_shift_m: float | None = None  # the target's displacement seen in the next top view (m)
+    blocked: bool = False  # the force guard ended a guarded step: something unseen was in the way
 
     def to_json(self) -> dict:
         return {"index": self.index, "kind": self.kind, "object": self.name, "held": self.held,
+                "blocked": self.blocked,
                 "steps": self.steps_done, "wall_s": round(self.wall_s, 3), "note": self.note, "plan": self.detail,
                 "target_shift_m": None if self.target_shift_m is None or not np.isfinite(self.target_shift_m)
                 else round(self.target_shift_m, 4)}
 
 
+def _tool0(devices: DeclutterDevices, T_world_gripper: np.ndarray) -> np.ndarray:
+    return invert(devices.T_world_ur5_base) @ T_world_gripper @ invert(devices.T_tool0_gripper)
+
+
 def _move(devices: DeclutterDevices, T_world_gripper: np.ndarray, linear: bool) -> None:
-    T_base_tool0 = invert(devices.T_world_ur5_base) @ T_world_gripper @ invert(devices.T_tool0_gripper)
-    devices.ur5.move_pose(T_base_tool0, linear=linear, speed_scale=LINEAR_SPEED_SCALE if linear else MOVE_SPEED_SCALE,
-                          timeout_s=MOVE_TIMEOUT_S)
+    devices.ur5.move_pose(_tool0(devices, T_world_gripper), linear=linear,
+                          speed_scale=LINEAR_SPEED_SCALE if linear else MOVE_SPEED_SCALE, timeout_s=MOVE_TIMEOUT_S)
+
+
+def _guarded_line(devices: DeclutterDevices, T_world_from: np.ndarray, T_world_to: np.ndarray) -> str:
+    """A straight move whose last ``max_guarded_travel_m`` runs guarded on the arm's force reading;
+    '' when it arrived, else why it stopped. A move that turns the tool runs unguarded."""
+    arm = devices.ur5
+    T0, T1 = _tool0(devices, T_world_from), _tool0(devices, T_world_to)
+    delta = T1[:3, 3] - T0[:3, 3]
+    length = float(np.linalg.norm(delta))
+    top = arm.limits.max_guarded_travel_m or length
+    if length < 1e-4 or rotation_angle(T0[:3, :3].T @ T1[:3, :3]) > 1e-3 or arm.limits.force_guard_n is None:
+        _move(devices, T_world_to, linear=True)
+        return ""
+    guarded = min(length, top)
+    if length > guarded:  # the way down to the guarded part is above everything seen
+        T_mid = T1.copy()
+        T_mid[:3, 3] = T1[:3, 3] - delta / length * guarded
+        arm.move_pose(T_mid, linear=True, speed_scale=LINEAR_SPEED_SCALE, timeout_s=MOVE_TIMEOUT_S)
+    speed = LINEAR_SPEED_SCALE * arm.limits.max_tcp_speed_m_s
+    result = arm.guarded_move(delta / length, lambda state: False, speed_m_s=speed, max_travel_m=guarded)
+    if result.reason != "force":
+        return ""
+    return (f"the force guard stopped it {result.travel_m * 1000:.0f} mm into its last {guarded * 1000:.0f} mm: "
+            "something the view did not show is in the way")
 
 
 def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRecord:
@@ -79,15 +112,28 @@ def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRe
                 if not record.held:
                     devices.gripper.move(plan.steps[0].width_m, GRIPPER_SPEED_M_S, GRIPPER_FORCE_N,
                                          timeout_s=GRIPPER_TIMEOUT_S)
-                    if last_pose is not None:
-                        withdraw = last_pose.copy()
-                        withdraw[2, 3] += WITHDRAW_M
-                        _move(devices, withdraw, linear=True)
+                    _withdraw(devices)
                     record.steps_done.append("withdraw")
                     break
+        elif step.guarded and step.linear and last_pose is not None:
+            why = _guarded_line(devices, last_pose, step.T_world_gripper)
+            if why:
+                record.blocked, record.note = True, f"{step.label}: {why}; withdrawn"
+                _withdraw(devices)
+                record.steps_done.append("withdraw")
+                break
+            last_pose = step.T_world_gripper
         else:
             _move(devices, step.T_world_gripper, step.linear)
             last_pose = step.T_world_gripper
         record.steps_done.append(step.label)
     record.wall_s = time.monotonic() - t0
     return record
+
+
+def _withdraw(devices: DeclutterDevices) -> None:
+    """Straight up WITHDRAW_M from where the arm stopped (its FK: the pose it stands at)."""
+    arm = devices.ur5
+    T = arm.model.fk(arm.joint_state().q)
+    T[:3, 3] += invert(devices.T_world_ur5_base)[:3, :3] @ np.array([0.0, 0.0, WITHDRAW_M])
+    arm.move_pose(T, linear=True, speed_scale=LINEAR_SPEED_SCALE, timeout_s=MOVE_TIMEOUT_S)
