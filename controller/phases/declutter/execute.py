@@ -68,27 +68,25 @@ def _move(devices: DeclutterDevices, T_world_gripper: np.ndarray, linear: bool) 
 
 
 def _guarded_line(devices: DeclutterDevices, T_world_from: np.ndarray, T_world_to: np.ndarray) -> str:
-    """A straight move whose last ``max_guarded_travel_m`` runs guarded on the arm's force reading;
-    '' when it arrived, else why it stopped. A move that turns the tool runs unguarded."""
+    """A straight move run guarded on the arm's force reading, in pieces of at most
+    ``max_guarded_travel_m``; '' when it arrived, else why it stopped. A move that turns the
+    tool runs unguarded (a guarded line holds the orientation)."""
     arm = devices.ur5
     T0, T1 = _tool0(devices, T_world_from), _tool0(devices, T_world_to)
     delta = T1[:3, 3] - T0[:3, 3]
     length = float(np.linalg.norm(delta))
-    top = arm.limits.max_guarded_travel_m or length
     if length < 1e-4 or rotation_angle(T0[:3, :3].T @ T1[:3, :3]) > 1e-3 or arm.limits.force_guard_n is None:
         _move(devices, T_world_to, linear=True)
         return ""
-    guarded = min(length, top)
-    if length > guarded:  # the way down to the guarded part is above everything seen
-        T_mid = T1.copy()
-        T_mid[:3, 3] = T1[:3, 3] - delta / length * guarded
-        arm.move_pose(T_mid, linear=True, speed_scale=LINEAR_SPEED_SCALE, timeout_s=MOVE_TIMEOUT_S)
+    pieces = int(np.ceil(length / (arm.limits.max_guarded_travel_m or length) - 1e-9))
     speed = LINEAR_SPEED_SCALE * arm.limits.max_tcp_speed_m_s
-    result = arm.guarded_move(delta / length, lambda state: False, speed_m_s=speed, max_travel_m=guarded)
-    if result.reason != "force":
-        return ""
-    return (f"the force guard stopped it {result.travel_m * 1000:.0f} mm into its last {guarded * 1000:.0f} mm: "
-            "something the view did not show is in the way")
+    for k in range(pieces):
+        result = arm.guarded_move(delta / length, lambda state: False, speed_m_s=speed, max_travel_m=length / pieces)
+        if result.reason == "force":
+            done = k * length / pieces + result.travel_m
+            return (f"the force guard stopped it {done * 1000:.0f} mm into {length * 1000:.0f} mm: "
+                    "something the view did not show is in the way")
+    return ""
 
 
 def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRecord:
