@@ -108,7 +108,7 @@ class UR5Config(Section):
     max_tcp_speed_m_s: PositiveFloat = 0.25
     max_contact_force_n: PositiveFloat = 15.0
     # A guarded move stops when the controller's TCP force estimate rises this much (N) over its
-    # reading at the move's start, for FORCE_GUARD_CYCLES cycles in a row: a bare finger or the
+    # reading at the move's start (the mean of its first readings): a bare finger or the
     # arm's body pressing something, which no taxel feels, ends the move before the controller's
     # protective stop (CB3: 50 N at the lowest) holds the cell. Over the estimate's noise.
     force_guard_n: PositiveFloat = 15.0
@@ -449,6 +449,9 @@ class ExplorationConfig(Section):
 
     voxel_m: Annotated[float, Field(gt=0.001, le=0.05)] = 0.005
     region_margin_m: Annotated[float, Field(ge=0)] = 0.03  # grid box around the target's extent
+    # A target the depth did not see (glass) has no seen height: its box reaches this high (m),
+    # the tallest of the categories, and the touches find where it ends.
+    unseen_target_height_m: PositiveFloat = 0.35
     # Log-odds per observation (free < 0 < occupied) and the clamp that keeps cells revisable.
     log_odds_free: Annotated[float, Field(lt=0)] = -2.5
     log_odds_occupied: Annotated[float, Field(gt=0)] = 4.0

@@ -11,9 +11,8 @@ kept per stream (``check_cost``) for the loop benchmark.
 in the box, body clear), the speed, the travel and the force cap; while it runs, a
 predicate that raises (a tactile stream gone stale) or a measured force over the cap stops
 the arm in the same cycle, before the next setpoint. The arm's own force reading (the UR's
-TCP force estimate) guards what no taxel feels: risen ``force_guard_n`` over its first
-reading for ``FORCE_GUARD_CYCLES`` cycles in a row, it ends the move like a contact, with
-``reason`` "force" (``ForceGuard``). It runs on the arm's own guarded move
+TCP force estimate) guards what no taxel feels: risen ``force_guard_n`` over its reading
+at the move's start, it ends the move like a contact, with ``reason`` "force" (``ForceGuard``). It runs on the arm's own guarded move
 (the UR5 driver's, which follows the same planned line) or, for arms without one, as a
 checked servo stream along the line (``pace(step)`` sets the rate; none for simulated arms).
 """
@@ -28,33 +27,33 @@ from drivers.interfaces import JointState
 from drivers.ur5 import GuardedMoveResult, ServoStep, plan_line
 
 GUARDED_STEP_M = 0.001  # waypoint spacing of a guarded line (the UR5 driver plans the same)
-# Readings in a row over the guard: one noisy sample of the estimate does not end a touch.
-FORCE_GUARD_CYCLES = 2
+# The baseline is the mean of this many readings at the move's start (its noise averaged down,
+# so one reading over the guard may end the move: a flat finger face on a stiff object adds
+# ~25 N per 0.2 mm cycle, and waiting a second cycle would meet the 50 N stop first).
+BASELINE_READINGS = 10
 
 
 class ForceGuard:
     """Watches the arm's external force reading (N, base frame) during one guarded move.
 
-    The first reading is the baseline (the estimate's offset, a payload error); ``tripped``
-    once the reading has stood over ``limit_n`` from it for FORCE_GUARD_CYCLES cycles."""
+    The baseline (the estimate's offset, a payload error) is the running mean of the first
+    BASELINE_READINGS readings; ``tripped`` once a reading rises over ``limit_n`` from it."""
 
     def __init__(self, read, limit_n: float):
         self.read, self.limit_n = read, float(limit_n)
-        self.baseline: np.ndarray | None = None
-        self.over, self.tripped, self.peak_n = 0, False, 0.0
+        self.readings: list[np.ndarray] = []
+        self.tripped, self.peak_n = False, 0.0
 
     def __call__(self) -> bool:
         force = self.read()
         if force is None:
             return False
         force = np.asarray(force, float)
-        if self.baseline is None:
-            self.baseline = force
-            return False
-        rise = float(np.linalg.norm(force - self.baseline))
+        if len(self.readings) < BASELINE_READINGS:
+            self.readings.append(force)
+        rise = float(np.linalg.norm(force - np.mean(self.readings, axis=0)))
         self.peak_n = max(self.peak_n, rise)
-        self.over = self.over + 1 if rise > self.limit_n else 0
-        self.tripped = self.tripped or self.over >= FORCE_GUARD_CYCLES
+        self.tripped = self.tripped or rise > self.limit_n
         return self.tripped
 
 
@@ -192,3 +191,26 @@ def _servo_line(arm, path: np.ndarray, guard, speed_m_s: float, max_travel_m: fl
     finally:
         arm.stop()
     return result
+
+
+def guarded_line(arm, T_base_tool_to: np.ndarray, *, speed_m_s: float, timeout_s: float = 30.0) -> float | None:
+    """A straight move of the tool from where the arm stands to ``T_base_tool_to`` (tool0, base
+    frame), guarded on the arm's force reading alone, in pieces of at most ``max_guarded_travel_m``:
+    None when it arrived, else the travel (m) at which the force guard stopped it. Without a force
+    reading, or when the move turns the tool (a guarded line holds its orientation), it is a plain
+    linear ``move_pose`` at ``speed_m_s``."""
+    T0, T1 = arm.model.fk(arm.arm.joint_state().q), np.asarray(T_base_tool_to, float)
+    delta = T1[:3, 3] - T0[:3, 3]
+    length = float(np.linalg.norm(delta))
+    lim = arm.limits
+    turn = np.arccos(np.clip((np.trace(T0[:3, :3].T @ T1[:3, :3]) - 1.0) / 2.0, -1.0, 1.0))
+    if length < 1e-4 or turn > 1e-3 or lim.force_guard_n is None or arm.arm.external_force() is None:
+        arm.move_pose(T1, linear=True, speed_scale=min(1.0, speed_m_s / lim.max_tcp_speed_m_s), timeout_s=timeout_s)
+        return None
+    pieces = int(np.ceil(length / (lim.max_guarded_travel_m or length) - 1e-9))
+    for k in range(pieces):
+        result = arm.guarded_move(delta / length, lambda state: False, speed_m_s=speed_m_s,
+                                  max_travel_m=length / pieces)
+        if result.reason == "force":
+            return k * length / pieces + result.travel_m
+    return None

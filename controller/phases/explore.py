@@ -28,6 +28,9 @@ from perception.visuotactile_cloud import VisuoTactileCloud
 from planning.touches import bare_first, pad_specs, touch_candidates
 from planning.views import view_candidates
 
+BLOCKED_NEAR_M = 0.02
+MIN_SEEN_HEIGHT_M = 0.005  # a target box flatter than this was not seen in depth
+
 
 @dataclass
 class ExplorationTarget:
@@ -88,6 +91,7 @@ class ExplorationResult:
     refused_views: int = 0  # the same for views
     pose: list = field(default_factory=list)  # active_pose: one PoseCheck per estimate (explore_pose)
     pose_stopped: str = ""  # active_pose: "not_ambiguous", "budget", "no_separating_touch"
+    blocked_starts: list = field(default_factory=list)  # world start points (m) of touches the force guard ended
 
 
 def budget_for(config, transparent: bool) -> Budget:
@@ -139,13 +143,20 @@ def run_exploration(dev: ExplorationDevices, target: ExplorationTarget, *, strat
 
 def touch_and_view_gains(scorer: GainScorer, result: ExplorationResult, weighted: bool):
     """(view gains, touch gains) in bits now; a touch whose bare finger end would meet known
-    surface before its pad scores 0 (it would push the target, not feel it)."""
+    surface before its pad scores 0 (it would push the target, not feel it), and so does one
+    starting within BLOCKED_NEAR_M (horizontally) of a touch the force guard ended: what stopped
+    that one stands in the way there."""
     weights = result.region.gain_weights(KNOWN_FREE_P) if weighted else None
     gains = scorer.gains(weights)
     n_views = len(result.views)
     touch_gains = gains[n_views:]
     p_flat = result.grid.probability().reshape(-1)
     touch_gains[[bare_first(result.grid, t, p_flat=p_flat) for t in result.touches]] = 0.0
+    if result.blocked_starts:
+        starts = np.array([t.T_world_gripper_start[:2, 3] for t in result.touches])
+        blocked = np.array(result.blocked_starts)[:, :2]
+        near = np.linalg.norm(starts[:, None, :] - blocked[None, :, :], axis=2).min(axis=1) < BLOCKED_NEAR_M
+        touch_gains[near] = 0.0
     return gains[:n_views], touch_gains
 
 
@@ -181,6 +192,8 @@ class _Actions:
                 result.cloud.add(c.points, "touch", step, normals=-c.normals)  # surface normals face the finger
                 new += len(c)
             contacted, blocked = outcome.contacted, outcome.blocked
+            if blocked:
+                result.blocked_starts.append(result.touches[choice.index].T_world_gripper_start[:3, 3].copy())
         result.steps.append(Step(choice.kind, choice.index, choice.gain, choice.net, decision_s,
                                  grid.total_entropy(), new, contacted, purpose, blocked))
         if self.on_step is not None:
@@ -234,6 +247,8 @@ def exploration_target(seg, config, selector, *, transparent: bool) -> Explorati
     box = obs.obb_centre + (corners * obs.obb_half_extents) @ obs.obb_axes.T
     margin = config.exploration.region_margin_m
     box_lo, box_hi = box.min(axis=0), box.max(axis=0)
+    if box_hi[2] - box_lo[2] < MIN_SEEN_HEIGHT_M:  # seen in colour only (glass): no height to go by
+        box_lo[2], box_hi[2] = 0.0, max(box_hi[2], config.exploration.unseen_target_height_m)
     lo, hi = box_lo - margin, box_hi + margin
     lo[2] = max(lo[2], 0.0)  # the table top bounds the region from below
     others = [o.points for o in seg.objects if o.has_depth and len(o.points)]

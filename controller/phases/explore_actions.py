@@ -13,6 +13,7 @@ import numpy as np
 from config.nominal import NominalGeometry
 from config.schema import CellConfig
 from controller.assembly import sim_arms
+from controller.safe_motion import guarded_line
 from controller.safety import LimitViolation, SafeArm
 from controller.touch import guarded_touch, stale_after_s
 from core.transforms import apply, invert, make_T
@@ -21,6 +22,9 @@ from perception.occupancy import LogOdds, OccupancyGrid
 from perception.tactile.contacts import Contacts, world_contacts
 
 FAST_APPROACH_MARGIN_M = 0.01  # the guarded touch starts this far before the first cell not known free
+# The way down to a touch's line and its fast part, guarded on the force reading: at 0.1 m/s a
+# 500 Hz cycle is 0.2 mm, a few N on a stiff object, so the guard stops well under the 50 N stop.
+APPROACH_SPEED_M_S = 0.1
 KNOWN_FREE_P = 0.05  # below this occupancy probability (the prior is 0.2) a cell was observed free
 BIAS_SAMPLES = 20  # unloaded samples per taxel baseline
 
@@ -130,18 +134,28 @@ def execute_touch(dev: ExplorationDevices, touch, grid: OccupancyGrid, opening_m
     fast = max(known_free_travel(grid, touch), min(clear_m, touch.max_travel_m))
     T_start = touch.T_world_gripper_start
     T_guard = make_T(T_start[:3, :3], T_start[:3, 3] + touch.direction * fast)
+    # The way down and the fast part run guarded on the arm's force reading: a finger meeting what
+    # the view did not show (a neighbour's unseen side) ends the touch as blocked, not on a protective stop.
+    approach = min(APPROACH_SPEED_M_S, dev.ur5.limits.max_tcp_speed_m_s)
     try:  # a refused command never reaches the arm: the arm stays where it was
         dev.ur5.move_joints(touch.q_above)
         zero_taxels(dev)  # above the line: the fingers are clear of every object there
-        dev.ur5.move_pose(tool(T_start), linear=True)
+        stopped = guarded_line(dev.ur5, tool(T_start), speed_m_s=approach)
     except LimitViolation as exc:
         raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
-    try:  # the envelope checks the whole arm along the line: its body may meet the table on the way in
-        dev.ur5.move_pose(tool(T_guard), linear=True)
-    except LimitViolation as exc:
-        # back the way it came (the line it arrived on was accepted), then the candidate counts as infeasible
-        dev.ur5.move_pose(dev.ur5.model.fk(touch.q_above), linear=True)
-        raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
+    if stopped is None:
+        try:  # the envelope checks the whole arm along the line: its body may meet the table on the way in
+            stopped = guarded_line(dev.ur5, tool(T_guard), speed_m_s=approach)
+        except LimitViolation as exc:
+            # back the way it came (the line it arrived on was accepted), then the candidate counts as infeasible
+            dev.ur5.move_pose(dev.ur5.model.fk(touch.q_above), linear=True)
+            raise TouchRefused(str(exc), quantity=exc.quantity, value=exc.value, limit=exc.limit) from exc
+        if stopped is not None:
+            _retract(dev, tool(T_start), touch.q_above)
+            return TouchOutcome(False, [], stopped, 0.0, blocked=True)
+    else:
+        dev.ur5.move_pose(dev.ur5.model.fk(touch.q_above), linear=True)  # back up the line it came down
+        return TouchOutcome(False, [], 0.0, 0.0, blocked=True)
     result = guarded_touch(dev.ur5, dev.tactile, tool(T_guard), T_base_world[:3, :3] @ touch.direction,
                            max_travel_m=min(touch.max_travel_m - fast, cfg.ur5.max_guarded_travel_m),
                            speed_m_s=ex.touch_speed_m_s if speed_m_s is None else speed_m_s,

@@ -56,16 +56,18 @@ def test_a_step_longer_than_one_guarded_move_runs_guarded_all_the_way():
     # 33 mm and protective-stopped (bench seed 0). A stand-in arm records what was commanded.
     from types import SimpleNamespace
 
-    from controller.phases.declutter.execute import _guarded_line
+    from controller.safe_motion import guarded_line
     from core.transforms import make_T
 
-    calls = []
-    arm = SimpleNamespace(limits=SimpleNamespace(force_guard_n=15.0, max_guarded_travel_m=0.15, max_tcp_speed_m_s=0.25),
-                          move_pose=lambda *a, **k: calls.append(("move_pose", None)),
-                          guarded_move=lambda d, p, **k: calls.append(("guarded", k["max_travel_m"]))
-                          or SimpleNamespace(reason="max_travel", travel_m=k["max_travel_m"]))
-    devices = SimpleNamespace(ur5=arm, T_world_ur5_base=np.eye(4), T_tool0_gripper=np.eye(4))
     down = np.diag([1.0, -1.0, -1.0])
-    assert _guarded_line(devices, make_T(down, [0.0, 0.06, 0.4]), make_T(down, [0.0, -0.123, 0.4])) == ""
+    calls = []
+    arm = SimpleNamespace(
+        limits=SimpleNamespace(force_guard_n=15.0, max_guarded_travel_m=0.15, max_tcp_speed_m_s=0.25),
+        model=SimpleNamespace(fk=lambda q: make_T(down, [0.0, 0.06, 0.4])),
+        arm=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(6)), external_force=lambda: np.zeros(3)),
+        move_pose=lambda *a, **k: calls.append(("move_pose", None)),
+        guarded_move=lambda d, p, **k: calls.append(("guarded", k["max_travel_m"]))
+        or SimpleNamespace(reason="max_travel", travel_m=k["max_travel_m"]))
+    assert guarded_line(arm, make_T(down, [0.0, -0.123, 0.4]), speed_m_s=0.05) is None
     assert [kind for kind, _ in calls] == ["guarded", "guarded"]
     assert sum(travel for _, travel in calls) == pytest.approx(0.183) and max(t for _, t in calls) <= 0.15

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from config.safety_limits import ur5_safety_limits
-from controller.safe_motion import FORCE_GUARD_CYCLES, ForceGuard
+from controller.safe_motion import BASELINE_READINGS, ForceGuard
 from controller.safety import SafeArm
 from controller.touch import guarded_touch
 from core.errors import SafetyStop
@@ -19,14 +19,14 @@ from drivers.interfaces import SafetyState
 from tests.sim_helpers import bare_cell, box_object, gripper_down_at
 
 
-def test_the_guard_takes_its_first_reading_as_the_offset_and_needs_readings_in_a_row():
+def test_the_guard_rises_from_the_mean_of_its_first_readings():
     offset = np.array([4.0, -3.0, 2.0])
-    readings = iter([offset, offset + [0, 0, 16.0], offset, offset + [0, 0, 16.0], offset + [0, 0, 16.0]])
+    noise = np.random.default_rng(0).normal(0.0, 2.0, (BASELINE_READINGS, 3))
+    readings = iter([*(offset + noise), offset + [0.0, 0.0, 14.0], offset + [0.0, 0.0, 16.5]])
     guard = ForceGuard(lambda: next(readings), limit_n=15.0)
-    trips = [guard() for _ in range(5)]
-    assert FORCE_GUARD_CYCLES == 2
-    assert trips == [False, False, False, False, True]  # one spike alone does not end a touch
-    assert guard.peak_n == pytest.approx(16.0)
+    trips = [guard() for _ in range(BASELINE_READINGS + 2)]
+    assert trips == [False] * (BASELINE_READINGS + 1) + [True]  # the offset is not a rise, 16.5 N is
+    assert 15.0 < guard.peak_n < 18.0
     assert ForceGuard(lambda: None, 15.0)() is False  # an arm without a force reading: no guard
 
 

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.phases.declutter.devices import DeclutterDevices
-from core.transforms import invert, rotation_angle
+from controller.safe_motion import guarded_line
+from core.transforms import invert
 from drivers.interfaces import ObjectDetection
 from planning.declutter_actions import ActionPlan
 
@@ -67,33 +68,22 @@ def _move(devices: DeclutterDevices, T_world_gripper: np.ndarray, linear: bool) 
                           speed_scale=LINEAR_SPEED_SCALE if linear else MOVE_SPEED_SCALE, timeout_s=MOVE_TIMEOUT_S)
 
 
-def _guarded_line(devices: DeclutterDevices, T_world_from: np.ndarray, T_world_to: np.ndarray) -> str:
-    """A straight move run guarded on the arm's force reading, in pieces of at most
-    ``max_guarded_travel_m``; '' when it arrived, else why it stopped. A move that turns the
-    tool runs unguarded (a guarded line holds the orientation)."""
+def _guarded_line(devices: DeclutterDevices, T_world_to: np.ndarray) -> str:
+    """A straight move to ``T_world_to`` guarded on the arm's force reading (``safe_motion.guarded_line``);
+    '' when it arrived, else why it stopped."""
     arm = devices.ur5
-    T0, T1 = _tool0(devices, T_world_from), _tool0(devices, T_world_to)
-    delta = T1[:3, 3] - T0[:3, 3]
-    length = float(np.linalg.norm(delta))
-    if length < 1e-4 or rotation_angle(T0[:3, :3].T @ T1[:3, :3]) > 1e-3 or arm.limits.force_guard_n is None:
-        _move(devices, T_world_to, linear=True)
-        return ""
-    pieces = int(np.ceil(length / (arm.limits.max_guarded_travel_m or length) - 1e-9))
     speed = LINEAR_SPEED_SCALE * arm.limits.max_tcp_speed_m_s
-    for k in range(pieces):
-        result = arm.guarded_move(delta / length, lambda state: False, speed_m_s=speed, max_travel_m=length / pieces)
-        if result.reason == "force":
-            done = k * length / pieces + result.travel_m
-            return (f"the force guard stopped it {done * 1000:.0f} mm into {length * 1000:.0f} mm: "
-                    "something the view did not show is in the way")
-    return ""
+    stopped_at = guarded_line(arm, _tool0(devices, T_world_to), speed_m_s=speed, timeout_s=MOVE_TIMEOUT_S)
+    if stopped_at is None:
+        return ""
+    return (f"the force guard stopped it after {stopped_at * 1000:.0f} mm: something the view did not show is "
+            "in the way")
 
 
 def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRecord:
     """Run ``plan``'s steps; device errors and safety stops propagate to the caller (which holds the cell)."""
     t0 = time.monotonic()
     record = ActionRecord(index, plan.kind, plan.name, None if plan.kind == "push" else False, detail=plan.detail)
-    last_pose = None
     for step in plan.steps:
         if step.kind == "gripper":
             force = GRIPPER_FORCE_N if step.force_n is None else step.force_n
@@ -113,17 +103,15 @@ def execute(plan: ActionPlan, devices: DeclutterDevices, index: int) -> ActionRe
                     _withdraw(devices)
                     record.steps_done.append("withdraw")
                     break
-        elif step.guarded and step.linear and last_pose is not None:
-            why = _guarded_line(devices, last_pose, step.T_world_gripper)
+        elif step.guarded and step.linear:
+            why = _guarded_line(devices, step.T_world_gripper)
             if why:
                 record.blocked, record.note = True, f"{step.label}: {why}; withdrawn"
                 _withdraw(devices)
                 record.steps_done.append("withdraw")
                 break
-            last_pose = step.T_world_gripper
         else:
             _move(devices, step.T_world_gripper, step.linear)
-            last_pose = step.T_world_gripper
         record.steps_done.append(step.label)
     record.wall_s = time.monotonic() - t0
     return record
