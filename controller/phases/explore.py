@@ -152,12 +152,17 @@ def touch_and_view_gains(scorer: GainScorer, result: ExplorationResult, weighted
     touch_gains = gains[n_views:]
     p_flat = result.grid.probability().reshape(-1)
     touch_gains[[bare_first(result.grid, t, p_flat=p_flat) for t in result.touches]] = 0.0
-    if result.blocked_starts:
-        starts = np.array([t.T_world_gripper_start[:2, 3] for t in result.touches])
-        blocked = np.array(result.blocked_starts)[:, :2]
-        near = np.linalg.norm(starts[:, None, :] - blocked[None, :, :], axis=2).min(axis=1) < BLOCKED_NEAR_M
-        touch_gains[near] = 0.0
+    touch_gains[near_blocked(result.touches, result.blocked_starts)] = 0.0
     return gains[:n_views], touch_gains
+
+
+def near_blocked(touches, blocked_starts) -> np.ndarray:
+    """(N,) bool: the touches whose start lies within BLOCKED_NEAR_M of a blocked touch's start, horizontally."""
+    if not blocked_starts or not touches:
+        return np.zeros(len(touches), bool)
+    starts = np.array([t.T_world_gripper_start[:2, 3] for t in touches])
+    blocked = np.array(blocked_starts)[:, :2]
+    return np.linalg.norm(starts[:, None, :] - blocked[None, :, :], axis=2).min(axis=1) < BLOCKED_NEAR_M
 
 
 @dataclass
