@@ -12,9 +12,11 @@ in the box, body clear), the speed, the travel and the force cap; while it runs,
 predicate that raises (a tactile stream gone stale) or a measured force over the cap stops
 the arm in the same cycle, before the next setpoint. The arm's own force reading (the UR's
 TCP force estimate) guards what no taxel feels: risen ``force_guard_n`` over its reading
-at the move's start, it ends the move like a contact, with ``reason`` "force" (``ForceGuard``). It runs on the arm's own guarded move
-(the UR5 driver's, which follows the same planned line) or, for arms without one, as a
-checked servo stream along the line (``pace(step)`` sets the rate; none for simulated arms).
+at the move's start, it ends the move like a contact, with ``reason`` "force"
+(``ForceGuard``). It runs on the arm's own guarded move (the UR5 driver's, which follows
+the same planned line) or, for arms without one, as a checked servo stream along the line
+(``pace(step)`` sets the rate; none for simulated arms). ``guarded_line``: a straight move
+guarded on the force alone (declutter's descents and sweeps, the way down to a touch).
 """
 
 import time
@@ -37,7 +39,8 @@ class ForceGuard:
     """Watches the arm's external force reading (N, base frame) during one guarded move.
 
     The baseline (the estimate's offset, a payload error) is the running mean of the first
-    BASELINE_READINGS readings; ``tripped`` once a reading rises over ``limit_n`` from it."""
+    BASELINE_READINGS readings that did not rise over the guard; ``tripped`` once a reading
+    rises over ``limit_n`` from it."""
 
     def __init__(self, read, limit_n: float):
         self.read, self.limit_n = read, float(limit_n)
@@ -49,9 +52,9 @@ class ForceGuard:
         if force is None:
             return False
         force = np.asarray(force, float)
-        if len(self.readings) < BASELINE_READINGS:
-            self.readings.append(force)
-        rise = float(np.linalg.norm(force - np.mean(self.readings, axis=0)))
+        rise = float(np.linalg.norm(force - np.mean(self.readings, axis=0))) if self.readings else 0.0
+        if len(self.readings) < BASELINE_READINGS and rise <= self.limit_n:
+            self.readings.append(force)  # a contact right at the start is not averaged into the baseline
         self.peak_n = max(self.peak_n, rise)
         self.tripped = self.tripped or rise > self.limit_n
         return self.tripped

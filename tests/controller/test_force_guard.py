@@ -28,6 +28,10 @@ def test_the_guard_rises_from_the_mean_of_its_first_readings():
     assert trips == [False] * (BASELINE_READINGS + 1) + [True]  # the offset is not a rise, 16.5 N is
     assert 15.0 < guard.peak_n < 18.0
     assert ForceGuard(lambda: None, 15.0)() is False  # an arm without a force reading: no guard
+    early = iter([offset, offset + [0.0, 0.0, 40.0], offset + [0.0, 0.0, 40.0]])
+    guard = ForceGuard(lambda: next(early), limit_n=15.0)
+    assert [guard(), guard(), guard()] == [False, True, True]  # a press in the baseline's readings is not averaged in
+    assert len(guard.readings) == 1
 
 
 def _finger_end_on_a_box(sim_config, guard_n):

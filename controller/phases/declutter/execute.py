@@ -7,7 +7,7 @@ closes. A grasp counts as held only when the jaws stop on something while closin
 the next top view decides what to do. Jaws that stop wider than the object's seen
 width (plus ``JAW_WIDTH_TOLERANCE_M``) squeeze something else: they open at once and
 the arm withdraws straight up. Descents and sweeps (``Step.guarded``) run as guarded
-moves on the arm's force reading (``SafeArm.guarded_move``): a finger meeting what the
+moves on the arm's force reading (``safe_motion.guarded_line``): a finger meeting what the
 view did not show ends the step there (``blocked``), the arm withdraws and the next
 top view decides, where the controller's protective stop would have held the cell.
 Nothing here moves an object itself.
