@@ -6,7 +6,11 @@ everywhere it is seen, so the boxes agree (IoU near 1); a transparent one return
 none of its own (glass shows the table behind it, or a scatter of glass/background
 mixes: neither counts), a specular one loses patches, so the IoU drops. Below the threshold the
 target is called transparent (or specular), and exploration should trust touches
-over views.
+over views, unless a good share of its mask still returns connected surface
+(``OPAQUE_SURFACE_SHARE``): a covered opaque target's visible mask is split by what lies on
+it, and its parts near the table (a wine glass's stem and foot) read as table, so the box of
+its surfaces covers only its top (IoU 0.29 and 0.34 on two opaque targets of the pipeline
+benchmark, with 63 % and 31 % of their masks returning surface; glass: 0 %).
 """
 
 from dataclasses import dataclass
@@ -18,6 +22,9 @@ from core.errors import PerceptionError
 SURFACE_PATCH_PX = 3  # the target's points: its depth in patches this wide
 SURFACE_MIN_PX = 9  # transparency: a connected surface this large at least ...
 SURFACE_MIN_SHARE = 0.15  # ... and this share of the target's mask (glass's largest mixed-return cluster: ~2-13 %)
+# A target whose mask returns connected surface over this share is not transparent, whatever its boxes
+# say (glass: 0 in 9 scenes; opaque and specular targets: 0.31-0.85 in 15).
+OPAQUE_SURFACE_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -29,9 +36,11 @@ class TransparencyResult:
     colour_box: tuple[int, int, int, int]
     depth_box: tuple[int, int, int, int] | None
     threshold: float
+    surface_share: float = 0.0  # of the mask's pixels, those in connected surfaces
 
     def to_json(self) -> dict:
         return {"iou": round(self.iou, 4), "transparent": self.transparent, "threshold": self.threshold,
+                "surface_share": round(self.surface_share, 4),
                 "colour_box_px": list(self.colour_box), "depth_box_px": None if self.depth_box is None
                 else list(self.depth_box)}
 
@@ -101,6 +110,10 @@ def assess_transparency(target_mask: np.ndarray, depth: np.ndarray, threshold: f
     if colour_box is None:
         raise PerceptionError("the target mask is empty: transparency needs the target in view")
     returns = np.asarray(depth) > 0 if surface is None else np.asarray(surface, bool)
-    depth_box = mask_box(connected_surface(target_mask & returns, int(np.count_nonzero(target_mask))))
+    region_px = int(np.count_nonzero(target_mask))
+    surfaces = connected_surface(target_mask & returns, region_px)
+    depth_box = mask_box(surfaces)
     iou = box_iou(colour_box, depth_box)
-    return TransparencyResult(iou, iou < threshold, colour_box, depth_box, threshold)
+    share = float(np.count_nonzero(surfaces)) / region_px
+    return TransparencyResult(iou, iou < threshold and share < OPAQUE_SURFACE_SHARE, colour_box, depth_box,
+                              threshold, share)

@@ -123,6 +123,21 @@ def test_an_open_mugs_body_axis_comes_from_its_rim_not_its_points_or_box():
     assert np.linalg.norm(np.median(seg.target.points[:, :2], axis=0) - axis) > 0.01  # what it replaced
 
 
+def test_a_target_whose_lower_part_reads_as_table_is_opaque_by_its_surface_share():
+    # Pipeline scene 0: an opaque wine glass under a leaning slab, its stem and foot reading near the
+    # table: the box of its surfaces covered its top only (IoU 0.29) and it was called transparent,
+    # so explore took no view. 40 % of this mask returns one connected surface, in its top rows.
+    mask = np.zeros((40, 40), bool)
+    mask[5:35, 10:30] = True
+    surface = np.zeros_like(mask)
+    surface[5:17, 10:30] = True
+    depth = np.full(mask.shape, 0.6)
+    result = assess_transparency(mask, depth, 0.5, surface=surface)
+    assert result.iou < 0.5 and result.surface_share == pytest.approx(0.4) and not result.transparent
+    scatter = mask & (np.random.default_rng(0).random(mask.shape) < 0.2)  # glass's mixed returns
+    assert assess_transparency(mask, depth, 0.5, surface=scatter).transparent
+
+
 def test_bad_input_names_the_problem():
     with pytest.raises(PerceptionError, match="table plane needs"):
         fit_table_plane(np.zeros((2, 3)), threshold_m=0.005, iterations=10)
