@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from config.schema import CameraConfig, DepthNoise, Intrinsics
+from config.schema import CameraConfig, Intrinsics
+from config.simulation_models import DepthNoise
 from core.transforms import apply, invert
 from drivers.camera import RecordingWriter
 from perception.keypoints import openpose_frame, project_points

@@ -31,7 +31,8 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from config.schema import CameraConfig, CameraEffects, DepthNoise, Intrinsics
+from config.schema import CameraConfig, Intrinsics
+from config.simulation_models import CameraEffects, DepthNoise
 from core.errors import DeviceTimeout
 from core.transforms import rotate
 from drivers.interfaces import Health, RGBDCamera, RGBDFrame

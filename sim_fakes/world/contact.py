@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from config.schema import ContactModel
+from config.simulation_models import ContactModel
 from core.transforms import apply
 from planning.kinematics import RobotModel
 from sim_fakes.world.bodies import Body

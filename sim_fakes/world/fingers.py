@@ -17,7 +17,8 @@ from typing import Callable
 import numpy as np
 
 from config.hand_geometry import taxel_layout
-from config.schema import FingerGeometry, TactileSensorConfig, TaxelModel
+from config.schema import FingerGeometry, TactileSensorConfig
+from config.simulation_models import TaxelModel
 from core.errors import DeviceError, DeviceTimeout
 from core.transforms import apply, rotate
 from drivers.interfaces import Health, TactileFrame, TactileSensor
