@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.errors import LimitViolation, PlanningError
+from core.transforms import rotation_angle
 from drivers.interfaces import JointState
 from drivers.ur5 import GuardedMoveResult, ServoStep, plan_line
 
@@ -47,8 +48,11 @@ class ForceGuard:
         self.readings: list[np.ndarray] = []
         self.tripped, self.peak_n = False, 0.0
 
-    def __call__(self) -> bool:
-        force = self.read()
+    def __call__(self, state=None) -> bool:
+        """One cycle. ``state``: the cycle's arm state; its ``tcp_force`` (the UR5 driver's, read in
+        the same RTDE sample) saves a second read per cycle, else ``read()`` is asked."""
+        force = getattr(state, "tcp_force", None)
+        force = self.read() if force is None else force
         if force is None:
             return False
         force = np.asarray(force, float)
@@ -141,7 +145,7 @@ def guarded_move(arm, direction_base, predicate, *, speed_m_s: float, max_travel
             hit = predicate(state)
             if contact_force is not None:
                 arm.check_contact_force(float(contact_force()), cap)
-            if not hit and force_guard is not None and force_guard():
+            if not hit and force_guard is not None and force_guard(state):
                 return True
             return hit
         except BaseException:
@@ -206,7 +210,7 @@ def guarded_line(arm, T_base_tool_to: np.ndarray, *, speed_m_s: float, timeout_s
     delta = T1[:3, 3] - T0[:3, 3]
     length = float(np.linalg.norm(delta))
     lim = arm.limits
-    turn = np.arccos(np.clip((np.trace(T0[:3, :3].T @ T1[:3, :3]) - 1.0) / 2.0, -1.0, 1.0))
+    turn = rotation_angle(T0[:3, :3].T @ T1[:3, :3])
     if length < 1e-4 or turn > 1e-3 or lim.force_guard_n is None or arm.arm.external_force() is None:
         arm.move_pose(T1, linear=True, speed_scale=min(1.0, speed_m_s / lim.max_tcp_speed_m_s), timeout_s=timeout_s)
         return None
